@@ -1,0 +1,34 @@
+# srlab: one YAML-defined Self-Replay experiment.
+#
+# defaults, in order:
+#   task:    which task (conf/task/*.yaml; scenes under tasks/)
+#   robot:   the robot backend (conf/robot/*.yaml)
+#   budget:  how much robot time and compute to spend: smoke | default | paper
+#   experiment: a named set of deltas (conf/experiment/*.yaml), null for none
+#   debug:   a debugging mode, null for none
+defaults:
+  - base_config
+  - task: cup
+  - robot: mujoco_gripper
+  - budget: default
+  - _self_
+
+# Every random draw of a run derives from this seed, except the test set (eval.seed).
+seed: 0
+# all | demo | collect | train | eval | oracle
+phase: all
+
+eval:
+  episodes: ${budget.eval_episodes}
+  # Test configurations are drawn from this seed, in a stream disjoint from the demo's.
+  seed: 1000
+  videos: 2
+
+hydra:
+  run:
+    dir: outputs/${task.name}/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: outputs/multirun/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false

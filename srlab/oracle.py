@@ -1,0 +1,53 @@
+"""The oracle check of Self-Replay's premise.
+
+In each test configuration the gripper goes to every stage's *true* bottleneck (the reference
+object's current pose composed with the demo's offset), optionally off by an injected error,
+and replays the demo's interaction. If this fails, no learned reaching can succeed.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from srlab.demo import Demo
+from srlab.geometry import compose
+from srlab.robot import PhysicsError
+from srlab.seeding import generator, test_rng
+from srlab.task import Task
+
+ORACLE_ERROR_STREAM = 7
+
+
+def oracle_episode(task: Task, robot, demo: Demo, placement, position_error: float = 0.0,
+                   yaw_error: float = 0.0, rng: np.random.Generator | None = None) -> dict:
+    """One oracle episode; errors (m, rad) are applied in a random horizontal direction/sign."""
+    robot.reset(placement)
+    try:
+        for j in range(demo.num_stages):
+            goal = compose(robot.body_pose(demo.references[j]), demo.bottleneck_offsets[j])
+            if position_error or yaw_error:
+                angle = rng.uniform(0, 2 * math.pi)
+                goal[:2] += position_error * np.array([math.cos(angle), math.sin(angle)])
+                goal[3] += yaw_error * rng.choice([-1.0, 1.0])
+            robot.move_to(goal)
+            for action in demo.interaction_actions[j]:
+                robot.step(action)
+        physics = None
+    except PhysicsError as err:
+        physics = str(err)
+    progress = task.progress(robot) if physics is None else 0
+    return {"success": physics is None and progress == task.num_stages,
+            "stages_completed": progress, "steps": robot.steps, "physics_error": physics}
+
+
+def run_oracle(task: Task, robot, demo: Demo, episodes: int, eval_seed: int,
+               position_error: float = 0.0, yaw_error: float = 0.0) -> list[dict]:
+    records = []
+    for i in range(episodes):
+        placement = task.sample_placement(test_rng(eval_seed, i))
+        rng = generator(eval_seed, ORACLE_ERROR_STREAM, i)
+        record = oracle_episode(task, robot, demo, placement, position_error, yaw_error, rng)
+        records.append({"test_config": i, **record})
+    return records

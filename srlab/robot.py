@@ -1,0 +1,272 @@
+"""The robot backend: a floating parallel-jaw gripper with a wrist camera, in MuJoCo.
+
+The gripper body carries a free joint welded to a mocap target. Each control step the target
+moves by the commanded velocity (clipped to the backend's limits) and stays inside the workspace,
+then physics runs ``substeps`` steps. Fingers are position servos; a grasp holds only by contact
+and friction. The camera is rigidly mounted on the gripper, so it moves with it.
+
+Frames and shapes:
+    pose:     (4,) world frame, (x, y, z, yaw) of the tool centre point (TCP).
+    action:   (5,) gripper frame, (v_x, v_y, v_z [m/s], v_yaw [rad/s], grip), grip > 0.5 closes.
+    image:    (H, W, 3) uint8, the wrist camera.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Callable, Mapping, Optional
+
+import mujoco
+import numpy as np
+
+from srlab.config import RobotConfig
+from srlab.geometry import (
+    compose, gripper_to_world, quat_from_yaw, world_to_gripper, wrap_angle, yaw_from_quat,
+)
+
+GRIPPER_XML = Path(__file__).resolve().parent / "robots" / "gripper.xml"
+PREFIX = "robot/"
+# Warnings that mean the simulation state can no longer be trusted.
+_FATAL_WARNINGS = ("mjWARN_BADQPOS", "mjWARN_BADQVEL", "mjWARN_BADQACC")
+# Deeper than this (m) between two geoms is a blow-up, not a contact.
+MAX_PENETRATION = 0.01
+
+
+class PhysicsError(RuntimeError):
+    """The simulation diverged (NaN, bad accelerations, deep penetration)."""
+
+
+def build_model(scene_xml: Path, finger_friction: float = 1.0,
+                physics_timestep: float = 0.002) -> mujoco.MjModel:
+    """Compile a task scene with the gripper attached at the world origin."""
+    spec = mujoco.MjSpec.from_file(str(scene_xml))
+    gripper = mujoco.MjSpec.from_file(str(GRIPPER_XML))
+    spec.attach(gripper, prefix=PREFIX, frame=spec.worldbody.add_frame())
+    model = spec.compile()
+    model.opt.timestep = physics_timestep
+    for side in ("left", "right"):
+        model.geom(f"{PREFIX}{side}_pad").friction[0] = finger_friction
+    return model
+
+
+class MujocoGripper:
+    """The simulated robot and its scene. ``cfg`` is a :class:`srlab.config.RobotConfig`."""
+
+    def __init__(self, cfg: RobotConfig, scene_xml: Path):
+        self.cfg = cfg
+        self.model = build_model(scene_xml, cfg.finger_friction, cfg.physics_timestep)
+        self.data = mujoco.MjData(self.model)
+        self.dt = cfg.control_dt
+        self.substeps = cfg.substeps
+        self._body = self.model.body(f"{PREFIX}gripper").id
+        self._mocap = self.model.body(f"{PREFIX}gripper_target").mocapid[0]
+        self._free_qadr = self.model.joint(f"{PREFIX}gripper_free").qposadr[0]
+        self._finger_act = [self.model.actuator(f"{PREFIX}{s}_finger").id for s in ("left", "right")]
+        self._finger_qadr = [self.model.joint(f"{PREFIX}{s}_finger").qposadr[0] for s in ("left", "right")]
+        self._finger_bodies = {self.model.body(f"{PREFIX}{s}_finger").id for s in ("left", "right")}
+        self._camera = self.model.camera(f"{PREFIX}wrist").id
+        self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
+        self._low = np.asarray(cfg.workspace_low, float)
+        self._high = np.asarray(cfg.workspace_high, float)
+        self._fatal = [getattr(mujoco.mjtWarning, w) for w in _FATAL_WARNINGS]
+        self.target = np.asarray(cfg.start_pose, float).copy()
+        self.closed = False
+        self.steps = 0  # control steps since reset
+
+    # -- state -------------------------------------------------------------------------------
+    def reset(self, placement: Optional[Mapping[str, np.ndarray]] = None,
+              gripper_pose: Optional[np.ndarray] = None) -> None:
+        """Home keyframe, objects at ``placement`` (name -> world pose), gripper open at start."""
+        mujoco.mj_resetDataKeyframe(self.model, self.data, 0) if self.model.nkey else mujoco.mj_resetData(self.model, self.data)
+        for name, pose in (placement or {}).items():
+            self.set_body_pose(name, pose)
+        pose = np.asarray(self.cfg.start_pose if gripper_pose is None else gripper_pose, float)
+        self._place_gripper(pose)
+        for adr in self._finger_qadr:
+            self.data.qpos[adr] = self.cfg.finger_open
+        self.data.ctrl[self._finger_act] = self.cfg.finger_open
+        self.closed = False
+        self.steps = 0
+        mujoco.mj_forward(self.model, self.data)
+        self._check_physics()
+
+    def _place_gripper(self, pose: np.ndarray) -> None:
+        adr = self._free_qadr
+        self.data.qpos[adr:adr + 3] = pose[:3]
+        self.data.qpos[adr + 3:adr + 7] = quat_from_yaw(pose[3])
+        self.data.qvel[self.model.joint(f"{PREFIX}gripper_free").dofadr[0]:][:6] = 0
+        self.target = pose.copy()
+        self._write_target()
+
+    def _write_target(self) -> None:
+        self.data.mocap_pos[self._mocap] = self.target[:3]
+        self.data.mocap_quat[self._mocap] = quat_from_yaw(self.target[3])
+
+    def pose(self) -> np.ndarray:
+        """(4,) world pose of the TCP, read from the simulator's kinematics."""
+        return np.array([*self.data.xpos[self._body], yaw_from_quat(self.data.xquat[self._body])])
+
+    def body_pose(self, name: str) -> np.ndarray:
+        """(4,) world pose (x, y, z, yaw) of a body of the scene."""
+        body = self.model.body(name).id
+        return np.array([*self.data.xpos[body], yaw_from_quat(self.data.xquat[body])])
+
+    def body_quat(self, name: str) -> np.ndarray:
+        return self.data.xquat[self.model.body(name).id].copy()
+
+    def set_body_pose(self, name: str, pose: np.ndarray) -> None:
+        """Place a free body at rest at ``pose`` (upright, rotated by yaw)."""
+        joint = self.model.body(name).jntadr[0]
+        if joint < 0 or self.model.jnt_type[joint] != mujoco.mjtJoint.mjJNT_FREE:
+            raise ValueError(f"body '{name}' has no free joint to place")
+        adr, dof = self.model.jnt_qposadr[joint], self.model.jnt_dofadr[joint]
+        self.data.qpos[adr:adr + 3] = pose[:3]
+        self.data.qpos[adr + 3:adr + 7] = quat_from_yaw(pose[3])
+        self.data.qvel[dof:dof + 6] = 0
+
+    def contacts(self, body: str) -> set[int]:
+        """Ids of the bodies touching ``body``."""
+        bid = self.model.body(body).id
+        touching = set()
+        for c in self.data.contact[: self.data.ncon]:
+            b1, b2 = self.model.geom_bodyid[c.geom1], self.model.geom_bodyid[c.geom2]
+            if b1 == bid:
+                touching.add(int(b2))
+            elif b2 == bid:
+                touching.add(int(b1))
+        return touching
+
+    def holding(self, body: str) -> bool:
+        """Both fingers touch ``body`` while the gripper is closed."""
+        return self.closed and self._finger_bodies <= self.contacts(body)
+
+    def touching_gripper(self, body: str) -> bool:
+        gripper = self._finger_bodies | {self._body}
+        return bool(gripper & self.contacts(body))
+
+    @property
+    def sim_time(self) -> float:
+        return float(self.data.time)
+
+    # -- control -----------------------------------------------------------------------------
+    def clip_velocity(self, velocity: np.ndarray) -> np.ndarray:
+        """The backend's velocity limits: linear speed norm and yaw rate."""
+        v = np.array(velocity[:4], dtype=float)
+        speed = np.linalg.norm(v[:3])
+        if speed > self.cfg.max_linear_speed:
+            v[:3] *= self.cfg.max_linear_speed / speed
+        v[3] = np.clip(v[3], -self.cfg.max_yaw_rate, self.cfg.max_yaw_rate)
+        return v
+
+    def step(self, action: np.ndarray) -> None:
+        """Execute one control step of ``action`` (5,), gripper frame (see module doc)."""
+        action = np.asarray(action, dtype=float)
+        if action.shape != (5,) or not np.isfinite(action).all():
+            raise ValueError(f"action must be 5 finite numbers, got {action!r}")
+        velocity = gripper_to_world(self.clip_velocity(action[:4]), self.pose()[3])
+        target = self.target + velocity * self.dt
+        target[:3] = np.clip(target[:3], self._low, self._high)
+        # Anti wind-up: a blocked gripper must not pull its target away and then lunge.
+        actual = self.pose()
+        lag = target[:3] - actual[:3]
+        max_lag = 2 * self.cfg.max_linear_speed * self.dt
+        if np.linalg.norm(lag) > max_lag:
+            target[:3] = actual[:3] + lag * max_lag / np.linalg.norm(lag)
+        target[3] = wrap_angle(target[3])
+        self.target = target
+        self._write_target()
+        self.closed = bool(action[4] > 0.5)
+        self.data.ctrl[self._finger_act] = 0.0 if self.closed else self.cfg.finger_open
+        for _ in range(self.substeps):
+            mujoco.mj_step(self.model, self.data)
+        self.steps += 1
+        self._check_physics()
+
+    def grip_command(self) -> float:
+        return 1.0 if self.closed else 0.0
+
+    def steps_to(self, goal: np.ndarray) -> int:
+        """Control steps for a straight line from the current target to ``goal`` at the limits."""
+        delta = np.asarray(goal, float) - self.target
+        lin = np.linalg.norm(delta[:3]) / self.cfg.max_linear_speed
+        ang = abs(float(wrap_angle(delta[3]))) / self.cfg.max_yaw_rate
+        return max(1, math.ceil(max(lin, ang) / self.dt - 1e-9))
+
+    def move_to(self, goal: np.ndarray, on_step: Optional[Callable[[], None]] = None,
+                settle: bool = True) -> int:
+        """Straight line to ``goal`` (4,) at the velocity limits, keeping the grip.
+
+        ``on_step`` is called before every control step (to observe and record). Returns the
+        number of control steps taken.
+        """
+        goal = np.asarray(goal, float).copy()
+        goal[:3] = np.clip(goal[:3], self._low, self._high)
+        n = self.steps_to(goal)
+        for left in range(n, 0, -1):
+            delta = goal - self.target
+            delta[3] = wrap_angle(delta[3])
+            world_velocity = delta / (left * self.dt)
+            action = np.append(world_to_gripper(world_velocity, self.pose()[3]), self.grip_command())
+            if on_step is not None:
+                on_step()
+            self.step(action)
+        taken = n
+        if settle:
+            taken += self.settle(on_step)
+        return taken
+
+    def settle(self, on_step: Optional[Callable[[], None]] = None) -> int:
+        """Hold still until the TCP is within tolerance of its target (bounded)."""
+        hold = np.array([0, 0, 0, 0, self.grip_command()])
+        for k in range(self.cfg.max_settle_steps):
+            err = self.pose() - self.target
+            if np.linalg.norm(err[:3]) < self.cfg.settle_tolerance and abs(wrap_angle(err[3])) < 1e-3:
+                return k
+            if on_step is not None:
+                on_step()
+            self.step(hold)
+        return self.cfg.max_settle_steps
+
+    def _check_physics(self) -> None:
+        if not (np.isfinite(self.data.qpos).all() and np.isfinite(self.data.qvel).all()):
+            raise PhysicsError("simulation state is NaN or infinite")
+        for w in self._fatal:
+            if self.data.warning[w].number:
+                raise PhysicsError(f"MuJoCo warning {mujoco.mjtWarning(w).name}")
+        if self.data.ncon and self.data.contact.dist[: self.data.ncon].min() < -MAX_PENETRATION:
+            raise PhysicsError("deep penetration between geoms")
+
+    def warnings(self) -> dict[str, int]:
+        """MuJoCo's warning counters since reset, by name, only those that fired."""
+        return {mujoco.mjtWarning(i).name: int(self.data.warning[i].number)
+                for i in range(int(mujoco.mjtWarning.mjNWARNING)) if self.data.warning[i].number}
+
+    # -- rendering ---------------------------------------------------------------------------
+    def _renderer(self, height: int, width: int) -> mujoco.Renderer:
+        key = (height, width)
+        if key not in self._renderers:
+            self._renderers[key] = mujoco.Renderer(self.model, height, width)
+        return self._renderers[key]
+
+    def observe(self) -> np.ndarray:
+        """(H, W, 3) uint8 wrist-camera image."""
+        size = self.cfg.image_size
+        renderer = self._renderer(size, size)
+        renderer.update_scene(self.data, camera=self._camera)
+        return renderer.render()
+
+    def render(self, camera: str = "overview", height: int = 240, width: int = 320) -> np.ndarray:
+        """(height, width, 3) uint8 image from a scene camera, for pictures and videos."""
+        renderer = self._renderer(height, width)
+        renderer.update_scene(self.data, camera=camera)
+        return renderer.render()
+
+    def close(self) -> None:
+        for r in self._renderers.values():
+            r.close()
+        self._renderers.clear()
+
+    def offset_pose(self, frame_body: str, offset: np.ndarray) -> np.ndarray:
+        """World pose of ``offset`` given in the frame of ``frame_body``."""
+        return compose(self.body_pose(frame_body), offset)

@@ -1,0 +1,36 @@
+"""Every random draw of a run comes from a generator made here, never from global state.
+
+Streams are keyed by purpose, so the demo configuration and the test configurations can never
+coincide: the demo draws from ``(seed, DEMO)``, test episode ``i`` from ``(eval_seed, TEST, i)``.
+"""
+
+from __future__ import annotations
+
+import random
+
+import numpy as np
+
+DEMO, TEST, COLLECT, TRAIN = 0, 1, 2, 3
+
+
+def generator(*key: int) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence([int(k) for k in key]))
+
+
+def demo_rng(seed: int) -> np.random.Generator:
+    return generator(seed, DEMO)
+
+
+def test_rng(eval_seed: int, episode: int) -> np.random.Generator:
+    return generator(eval_seed, TEST, episode)
+
+
+def seed_everything(seed: int) -> None:
+    """Seed the global generators that third-party code (torch, Lightning) may touch."""
+    random.seed(seed)
+    np.random.seed(seed % 2**32)
+    try:
+        import torch
+    except ImportError:
+        return
+    torch.manual_seed(seed)

@@ -1,0 +1,36 @@
+<!-- The shared world of every task: physics options, lights and an 80 x 60 cm table whose top
+is the plane z = 0. Included by each task's scene.xml. -->
+<mujoco model="world">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="0.002" cone="elliptic" impratio="10" integrator="implicitfast"/>
+  <visual>
+    <!-- No multisampling and no shadow map: at 64x64 they cost 2x and 60x on a software
+         renderer and add nothing a keypoint network needs. -->
+    <quality offsamples="0" shadowsize="0"/>
+    <headlight ambient="0.35 0.35 0.35" diffuse="0.4 0.4 0.4" specular="0 0 0"/>
+    <global offwidth="640" offheight="480"/>
+  </visual>
+  <asset>
+    <texture name="sky" type="skybox" builtin="flat" rgb1="0.55 0.6 0.65" rgb2="0.55 0.6 0.65"
+             width="32" height="32"/>
+    <texture name="wood" type="2d" builtin="checker" rgb1="0.72 0.6 0.45" rgb2="0.68 0.56 0.42"
+             width="256" height="256"/>
+    <material name="table" texture="wood" texrepeat="8 6" reflectance="0"/>
+  </asset>
+  <default>
+    <default class="object">
+      <geom condim="4" friction="1 0.005 0.0001" solref="0.005 1" solimp="0.95 0.99 0.001"/>
+      <default class="object_visual">
+        <geom contype="0" conaffinity="0" density="0" group="1"/>
+      </default>
+    </default>
+  </default>
+  <worldbody>
+    <light name="key" pos="0.3 -0.3 1.2" dir="-0.25 0.25 -1" directional="true"
+           castshadow="false" diffuse="0.5 0.5 0.5" specular="0 0 0"/>
+    <geom name="table" type="box" size="0.4 0.3 0.02" pos="0 0 -0.02" material="table"
+          condim="4" friction="1 0.005 0.0001"/>
+    <camera name="overview" pos="0.55 -0.55 0.6" xyaxes="0.707 0.707 0 -0.45 0.45 0.77"
+            fovy="45"/>
+  </worldbody>
+</mujoco>
