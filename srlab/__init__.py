@@ -1,4 +1,7 @@
-"""srlab: Self-Replay (Di Palo & Johns, CoRL 2021) in MuJoCo, as a Hydra experiment framework."""
+"""srlab: Self-Replay (Di Palo & Johns, CoRL 2021) in MuJoCo, as a Hydra experiment framework.
+
+``import srlab.envs`` registers every task as a Gymnasium env (``srlab/Cup-v0``, ...).
+"""
 
 import os
 

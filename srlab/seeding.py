@@ -21,7 +21,7 @@ def demo_rng(seed: int) -> np.random.Generator:
     return generator(seed, DEMO)
 
 
-def test_rng(eval_seed: int, episode: int) -> np.random.Generator:
+def eval_rng(eval_seed: int, episode: int) -> np.random.Generator:
     return generator(eval_seed, TEST, episode)
 
 
