@@ -3,14 +3,20 @@
 # defaults, in order:
 #   task:    which task (conf/task/*.yaml; scenes under tasks/)
 #   robot:   the robot backend (conf/robot/*.yaml)
+#   collector: how the robot collects its own data: random (Self-Replay)
+#   network: the DSAE networks and their training: dsae (per net, the paper) | dsae_shared
 #   budget:  how much robot time and compute to spend: smoke | default | paper
+#   logger:  where metrics go: wandb (offline) | csv | none
 #   experiment: a named set of deltas (conf/experiment/*.yaml), null for none
 #   debug:   a debugging mode, null for none
 defaults:
   - base_config
   - task: cup
   - robot: mujoco_gripper
+  - collector: random
+  - network: dsae
   - budget: default
+  - logger: wandb
   - _self_
 
 # Every random draw of a run derives from this seed, except the test set (eval.seed).

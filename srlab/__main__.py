@@ -13,12 +13,13 @@ from srlab.config import CONF_DIR, ConfigError, group_options, validate
 
 # Failures that are the user's input or a file on disk, reported as one line.
 def _user_errors() -> tuple[type[BaseException], ...]:
-    from srlab.app import PhaseUnavailable
+    from srlab.app import MissingInput
+    from srlab.dataset import DatasetError
     from srlab.demo import DemoFileError
     from srlab.operator import DemoFailed
     from srlab.task import PlacementError
 
-    return (ConfigError, DemoFileError, DemoFailed, PhaseUnavailable, PlacementError)
+    return (ConfigError, DatasetError, DemoFileError, DemoFailed, MissingInput, PlacementError)
 
 
 def _fail(message: str) -> None:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, List, Optional
+from typing import Any, Dict, List, Optional
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
@@ -19,7 +19,7 @@ CONF_DIR = REPO_ROOT / "conf"
 TASKS_DIR = REPO_ROOT / "tasks"
 
 # Half extents (m) of the table top in tasks/common/world.xml, centred on the origin.
-TABLE_HALF_EXTENTS = (0.40, 0.30)
+TABLE_HALF_EXTENTS = (0.70, 0.60)
 PHASES = ("all", "demo", "collect", "train", "eval", "oracle")
 
 
@@ -69,10 +69,16 @@ class TaskConfig:
     placement: PlacementConfig = field(default_factory=PlacementConfig)
     keypoints: int = 16
     max_episode_steps: int = 600
+    # "Bottleneck reached" (the label of r_j): within this distance and yaw of the bottleneck.
+    # Set per task inside what its interaction tolerates (python -m srlab.tolerance).
+    reached_position: float = 0.005  # m
+    reached_yaw_deg: float = 10.0
 
     def __post_init__(self) -> None:
         _require((TASKS_DIR / self.name / "scene.xml").is_file(), "task.name",
                  f"no scene at tasks/{self.name}/scene.xml")
+        _require(self.reached_position > 0, "task.reached_position", "must be > 0")
+        _require(self.reached_yaw_deg > 0, "task.reached_yaw_deg", "must be > 0")
         _require(4 <= self.keypoints <= 64, "task.keypoints", "must be in [4, 64]")
         _require(self.max_episode_steps > 0, "task.max_episode_steps", "must be > 0")
 
@@ -143,6 +149,112 @@ class RobotConfig:
 
 
 @dataclass
+class LabelConfig:
+    """How poses become training labels, and the collector's approach controller.
+
+    The reaching label is a proportional controller toward the bottleneck in the gripper
+    frame, clipped to the backend's limits; the collector executes exactly that controller,
+    so its trajectories are what the learned policy should do.
+    """
+
+    # High enough that the label stays large near the bottleneck (at 1 cm, half the speed
+    # limit), where a regression error would otherwise stall the gripper; below 1 / control dt
+    # so the controller never overshoots.
+    gain_linear: float = 5.0  # 1/s
+    gain_yaw: float = 4.0  # 1/s
+
+    def __post_init__(self) -> None:
+        _require(self.gain_linear > 0, "labels.gain_linear", "must be > 0")
+        _require(self.gain_yaw > 0, "labels.gain_yaw", "must be > 0")
+
+
+@dataclass
+class CollectorConfig:
+    """Self-Replay collection: where trajectories start, how they return to the bottleneck.
+
+    Start poses are drawn around each stage's bottleneck: horizontal offsets uniform in
+    +-``xy_range`` (world frame; the default covers the offsets between two objects placed in
+    the 30 x 20 cm area), height uniform from the bottleneck's up to ``z_max``, yaw offset
+    uniform in +-``yaw_range_deg`` / 2; or, for a ``near_fraction`` of them, in the small
+    ``near_*`` box above the bottleneck.
+    """
+
+    _target_: str = MISSING
+    name: str = MISSING
+    xy_range: List[float] = field(default_factory=lambda: [0.25, 0.18])
+    z_max: float = 0.20
+    yaw_range_deg: float = 150.0
+    # A share of the returns starts close to the bottleneck, where precision is decided: the
+    # far returns alone all reach it along a few converging lines.
+    near_fraction: float = 0.4
+    near_xy: float = 0.04  # m, half extent
+    near_z: float = 0.04  # m above the bottleneck
+    near_yaw_deg: float = 40.0  # full range
+    max_steps_per_trajectory: int = 200
+    stop_position: float = 0.001  # m: a return ends this close to the bottleneck
+    stop_yaw_deg: float = 0.3
+
+    def __post_init__(self) -> None:
+        _require(len(self.xy_range) == 2 and all(r >= 0 for r in self.xy_range),
+                 "collector.xy_range", "needs two non-negative half extents (m)")
+        _require(0 < self.z_max <= 0.35, "collector.z_max", "must be in (0, 0.35] m")
+        _require(0 <= self.yaw_range_deg <= 360, "collector.yaw_range_deg", "must be in [0, 360]")
+        _require(self.max_steps_per_trajectory > 0, "collector.max_steps_per_trajectory",
+                 "must be > 0")
+        _require(self.stop_position > 0, "collector.stop_position", "must be > 0")
+        _require(0 <= self.near_fraction <= 1, "collector.near_fraction", "must be in [0, 1]")
+        _require(self.near_xy >= 0 and self.near_z >= 0 and self.near_yaw_deg >= 0,
+                 "collector.near_xy", "near-start ranges must be >= 0")
+
+
+@dataclass
+class NetworkConfig:
+    """The networks and their training: a DSAE per net (the paper) or one shared encoder."""
+
+    _target_: str = MISSING
+    name: str = MISSING
+    shared_encoder: bool = False
+    lr: float = 1e-3
+    weight_decay: float = 0.0
+    recon_weight: float = 1.0
+    reached_pos_weight: float = 2.0
+    hidden: List[int] = field(default_factory=lambda: [256, 256])
+    val_fraction: float = 0.1
+    reached_threshold: float = 0.5  # test time: r_j(o) above this fires the replay
+    # ...and only while pi_j's command says the bottleneck is within this many times the
+    # task's reached_position (0: the classifier alone decides, as in the paper).
+    reached_agreement: float = 2.0
+    # Share of training frames in which the objects a stage is not about are erased and
+    # pasted elsewhere (srlab.datamodule.shuffle_others; masks from the simulator's
+    # segmentation). 0 trains on the frames exactly as the paper does.
+    shuffle_others: float = 0.8
+
+    def __post_init__(self) -> None:
+        _require(self.lr > 0, "network.lr", "must be > 0")
+        _require(self.weight_decay >= 0, "network.weight_decay", "must be >= 0")
+        _require(self.recon_weight >= 0, "network.recon_weight", "must be >= 0")
+        _require(self.reached_pos_weight > 0, "network.reached_pos_weight", "must be > 0")
+        _require(len(self.hidden) > 0 and all(h > 0 for h in self.hidden), "network.hidden",
+                 "needs positive layer sizes")
+        _require(0 <= self.val_fraction < 1, "network.val_fraction", "must be in [0, 1)")
+        _require(0 < self.reached_threshold < 1, "network.reached_threshold", "must be in (0, 1)")
+        _require(0 <= self.shuffle_others <= 1, "network.shuffle_others", "must be in [0, 1]")
+        _require(self.reached_agreement >= 0, "network.reached_agreement", "must be >= 0")
+
+
+@dataclass
+class LoggerConfig:
+    """Where metrics go: a Lightning logger class and its arguments (``_target_: null``: none).
+
+    The run directory is passed as ``save_dir``; nothing is ever sent over the network.
+    """
+
+    _target_: Optional[str] = None
+    name: str = MISSING
+    kwargs: Dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
 class BudgetConfig:
     """How much robot time and compute a run may spend."""
 
@@ -151,12 +263,16 @@ class BudgetConfig:
     epochs: int = 20
     batch_size: int = 64
     eval_episodes: int = 20
+    # Caps every test episode's control steps below the task's own limit (null: no cap).
+    max_episode_steps: Optional[int] = None
 
     def __post_init__(self) -> None:
         _require(self.trajectories_per_stage > 0, "budget.trajectories_per_stage", "must be > 0")
         _require(self.epochs > 0, "budget.epochs", "must be > 0")
         _require(self.batch_size > 0, "budget.batch_size", "must be > 0")
         _require(self.eval_episodes > 0, "budget.eval_episodes", "must be > 0")
+        _require(self.max_episode_steps is None or self.max_episode_steps > 0,
+                 "budget.max_episode_steps", "must be > 0 or null")
 
 
 @dataclass
@@ -182,6 +298,10 @@ class Config:
     task: Any = MISSING
     robot: Any = MISSING
     budget: Any = MISSING
+    collector: Any = MISSING
+    network: Any = MISSING
+    logger: Any = MISSING
+    labels: LabelConfig = field(default_factory=LabelConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
 
     def __post_init__(self) -> None:
@@ -196,6 +316,9 @@ def register_configs() -> None:
     cs.store(group="task", name="base_stack", node=StackTaskConfig)
     cs.store(group="robot", name="base_robot", node=RobotConfig)
     cs.store(group="budget", name="base_budget", node=BudgetConfig)
+    cs.store(group="collector", name="base_collector", node=CollectorConfig)
+    cs.store(group="network", name="base_network", node=NetworkConfig)
+    cs.store(group="logger", name="base_logger", node=LoggerConfig)
 
 
 register_configs()

@@ -1,6 +1,6 @@
 """The operator's single demonstration and its versioned file format.
 
-A demo file is a zip of ``.npy`` arrays plus ``meta.json``, written with fixed timestamps so the
+A demo file is a deterministic ``.npz`` (:mod:`srlab.npzio`) of arrays plus ``meta.json``: the
 same demo gives the same bytes. Shapes (N stages, T demo steps, H x W wrist images):
 
     bottleneck_poses    (N, 4)  world frame, read from kinematics at the end of each reach
@@ -14,17 +14,17 @@ same demo gives the same bytes. Shapes (N stages, T demo steps, H x W wrist imag
 from __future__ import annotations
 
 import hashlib
-import io
-import json
 import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from srlab.npzio import read_npz, write_npz
+
 FORMAT = "srlab-demo"
 FORMAT_VERSION = 1
-_EPOCH = (1980, 1, 1, 0, 0, 0)
 
 
 class DemoFileError(ValueError):
@@ -62,17 +62,7 @@ class Demo:
             **{f"interaction_{j}": a for j, a in enumerate(self.interaction_actions)},
             **{f"traj_{k}": v for k, v in self.trajectory.items()},
         }
-        path = Path(path)
-        tmp = path.with_suffix(path.suffix + ".tmp")
-        with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-            zf.writestr(zipfile.ZipInfo("meta.json", _EPOCH), json.dumps(meta, sort_keys=True))
-            for name in sorted(arrays):
-                buf = io.BytesIO()
-                np.lib.format.write_array(buf, np.ascontiguousarray(arrays[name]), allow_pickle=False)
-                info = zipfile.ZipInfo(f"{name}.npy", _EPOCH)
-                info.compress_type = zipfile.ZIP_DEFLATED
-                zf.writestr(info, buf.getvalue())
-        tmp.replace(path)
+        write_npz(path, arrays, meta)
         return file_sha256(path)
 
     @classmethod
@@ -82,11 +72,9 @@ class Demo:
         if not path.is_file():
             raise DemoFileError(f"{path}: no demo file")
         try:
-            with zipfile.ZipFile(path) as zf:
-                meta = json.loads(zf.read("meta.json"))
-                arrays = {n[:-4]: np.lib.format.read_array(io.BytesIO(zf.read(n)), allow_pickle=False)
-                          for n in zf.namelist() if n.endswith(".npy")}
-        except (zipfile.BadZipFile, KeyError, ValueError, OSError, EOFError) as err:
+            arrays, meta = read_npz(path)
+            meta = meta or {}
+        except (zipfile.BadZipFile, zlib.error, KeyError, ValueError, OSError, EOFError) as err:
             raise DemoFileError(f"{path}: corrupt demo file ({err})") from None
         if meta.get("format") != FORMAT or meta.get("version") != FORMAT_VERSION:
             raise DemoFileError(f"{path}: not an {FORMAT} v{FORMAT_VERSION} file "

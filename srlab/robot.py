@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Callable, Mapping, Optional
+from typing import Callable, Iterable, Mapping, Optional, Sequence
 
 import mujoco
 import numpy as np
@@ -30,7 +30,7 @@ PREFIX = "robot/"
 # Warnings that mean the simulation state can no longer be trusted.
 _FATAL_WARNINGS = ("mjWARN_BADQPOS", "mjWARN_BADQVEL", "mjWARN_BADQACC")
 # Deeper than this (m) between two geoms is a blow-up, not a contact.
-MAX_PENETRATION = 0.01
+MAX_PENETRATION = 0.02
 
 
 class PhysicsError(RuntimeError):
@@ -67,6 +67,7 @@ class MujocoGripper:
         self._finger_bodies = {self.model.body(f"{PREFIX}{s}_finger").id for s in ("left", "right")}
         self._camera = self.model.camera(f"{PREFIX}wrist").id
         self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
+        self._segmenter: Optional[mujoco.Renderer] = None
         self._low = np.asarray(cfg.workspace_low, float)
         self._high = np.asarray(cfg.workspace_high, float)
         self._fatal = [getattr(mujoco.mjtWarning, w) for w in _FATAL_WARNINGS]
@@ -90,6 +91,25 @@ class MujocoGripper:
         self.steps = 0
         mujoco.mj_forward(self.model, self.data)
         self._check_physics()
+
+    def get_state(self) -> dict[str, np.ndarray]:
+        """Everything needed to continue exactly from here (physics, target, grip, counters)."""
+        sig = mujoco.mjtState.mjSTATE_INTEGRATION
+        physics = np.empty(mujoco.mj_stateSize(self.model, sig))
+        mujoco.mj_getState(self.model, self.data, physics, sig)
+        return {"physics": physics, "target": self.target.copy(),
+                "closed": np.array(self.closed), "steps": np.array(self.steps)}
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        """Restore a :meth:`get_state` snapshot (after a crash, the world is where it was)."""
+        sig = mujoco.mjtState.mjSTATE_INTEGRATION
+        if state["physics"].shape != (mujoco.mj_stateSize(self.model, sig),):
+            raise ValueError("simulator state does not match this scene")
+        mujoco.mj_setState(self.model, self.data, state["physics"], sig)
+        self.target = np.asarray(state["target"], float).copy()
+        self.closed = bool(state["closed"])
+        self.steps = int(state["steps"])
+        mujoco.mj_forward(self.model, self.data)
 
     def _place_gripper(self, pose: np.ndarray) -> None:
         adr = self._free_qadr
@@ -170,7 +190,7 @@ class MujocoGripper:
         # Anti wind-up: a blocked gripper must not pull its target away and then lunge.
         actual = self.pose()
         lag = target[:3] - actual[:3]
-        max_lag = 2 * self.cfg.max_linear_speed * self.dt
+        max_lag = self.cfg.max_linear_speed * self.dt
         if np.linalg.norm(lag) > max_lag:
             target[:3] = actual[:3] + lag * max_lag / np.linalg.norm(lag)
         target[3] = wrap_angle(target[3])
@@ -180,6 +200,9 @@ class MujocoGripper:
         self.data.ctrl[self._finger_act] = 0.0 if self.closed else self.cfg.finger_open
         for _ in range(self.substeps):
             mujoco.mj_step(self.model, self.data)
+        # mj_step leaves poses and contacts as they were before its last integration; bring
+        # them up to date so what is read now (and after a restore) is the current state.
+        mujoco.mj_forward(self.model, self.data)
         self.steps += 1
         self._check_physics()
 
@@ -202,16 +225,22 @@ class MujocoGripper:
         """
         goal = np.asarray(goal, float).copy()
         goal[:3] = np.clip(goal[:3], self._low, self._high)
+        goal[3] = wrap_angle(goal[3])
         n = self.steps_to(goal)
-        for left in range(n, 0, -1):
+        taken = 0
+        # Re-planned every step: if contact or the lag limit held the target back, the
+        # remaining steps make it up, so the target always ends exactly on the goal.
+        while taken < 3 * n + 10:
             delta = goal - self.target
             delta[3] = wrap_angle(delta[3])
-            world_velocity = delta / (left * self.dt)
+            if np.abs(delta).max() < 1e-9:
+                break
+            world_velocity = delta / (self.steps_to(goal) * self.dt)
             action = np.append(world_to_gripper(world_velocity, self.pose()[3]), self.grip_command())
             if on_step is not None:
                 on_step()
             self.step(action)
-        taken = n
+            taken += 1
         if settle:
             taken += self.settle(on_step)
         return taken
@@ -256,6 +285,28 @@ class MujocoGripper:
         renderer.update_scene(self.data, camera=self._camera)
         return renderer.render()
 
+    def body_classes(self, groups: Sequence[Iterable[str]]) -> np.ndarray:
+        """(H, W) uint8 wrist-camera segmentation: pixel = 1 + index of the first group whose
+        bodies it shows, 0 for the table and background, len(groups) + 1 for any other body."""
+        size = self.cfg.image_size
+        if self._segmenter is None:
+            self._segmenter = mujoco.Renderer(self.model, size, size)
+            self._segmenter.enable_segmentation_rendering()
+        self._segmenter.update_scene(self.data, camera=self._camera)
+        seg = self._segmenter.render()
+        geom_body = np.append(self.model.geom_bodyid, -1)
+        is_geom = seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)
+        body = np.where(is_geom, geom_body[np.where(is_geom, seg[..., 0], -1)], -1)
+        classes = np.where(body > 0, len(groups) + 1, 0).astype(np.uint8)
+        for g in reversed(range(len(groups))):
+            ids = [self.model.body(b).id for b in groups[g]]
+            classes[np.isin(body, ids)] = g + 1
+        return classes
+
+    def body_mask(self, bodies: Iterable[str]) -> np.ndarray:
+        """(H, W) bool: wrist-camera pixels that show any of ``bodies`` (from segmentation)."""
+        return self.body_classes([list(bodies)]) == 1
+
     def render(self, camera: str = "overview", height: int = 240, width: int = 320) -> np.ndarray:
         """(height, width, 3) uint8 image from a scene camera, for pictures and videos."""
         renderer = self._renderer(height, width)
@@ -266,6 +317,9 @@ class MujocoGripper:
         for r in self._renderers.values():
             r.close()
         self._renderers.clear()
+        if self._segmenter is not None:
+            self._segmenter.close()
+            self._segmenter = None
 
     def offset_pose(self, frame_body: str, offset: np.ndarray) -> np.ndarray:
         """World pose of ``offset`` given in the frame of ``frame_body``."""

@@ -27,9 +27,9 @@ def test_every_option_composes_and_instantiates(group, option):
 @pytest.mark.parametrize("override,key", [
     ("eval.episodes=-1", "eval.episodes"),
     ("eval.episodes=0", "eval.episodes"),
-    ("task.placement.size=[0.9,0.2]", "task.placement.size"),
-    ("task.placement.center=[0.3,0.0]", "task.placement.size"),
-    ("robot.workspace_high=[0.6,0.25,0.35]", "robot.workspace_high"),
+    ("task.placement.size=[1.6,0.2]", "task.placement.size"),
+    ("task.placement.center=[0.65,0.0]", "task.placement.size"),
+    ("robot.workspace_high=[0.8,0.25,0.35]", "robot.workspace_high"),
     ("robot.control_hz=7", "robot.control_hz"),
     ("phase=train_everything", "phase"),
     ("task.keypoints=2", "task.keypoints"),

@@ -4,7 +4,7 @@ defaults:
   - _self_
 
 name: default
-trajectories_per_stage: 60
-epochs: 20
+trajectories_per_stage: 150
+epochs: 12
 batch_size: 64
 eval_episodes: 20

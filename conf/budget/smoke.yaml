@@ -8,3 +8,4 @@ trajectories_per_stage: 4
 epochs: 1
 batch_size: 32
 eval_episodes: 2
+max_episode_steps: 150

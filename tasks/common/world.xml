@@ -1,5 +1,10 @@
-<!-- The shared world of every task: physics options, lights and an 80 x 60 cm table whose top
-is the plane z = 0. Included by each task's scene.xml. -->
+<!-- The shared world of every task: physics options, lights and a 140 x 120 cm table whose top
+is the plane z = 0. Included by each task's scene.xml.
+
+The table is plain and larger than anything the wrist camera sees from the workspace: a wrist
+image must depend only on where the gripper is relative to the objects (the premise of
+Self-Replay), so the table may give no cue of where on it the gripper is: no edges in view,
+no texture with a period the network could count. -->
 <mujoco model="world">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="0.002" cone="elliptic" impratio="10" integrator="implicitfast"/>
@@ -13,9 +18,7 @@ is the plane z = 0. Included by each task's scene.xml. -->
   <asset>
     <texture name="sky" type="skybox" builtin="flat" rgb1="0.55 0.6 0.65" rgb2="0.55 0.6 0.65"
              width="32" height="32"/>
-    <texture name="wood" type="2d" builtin="checker" rgb1="0.72 0.6 0.45" rgb2="0.68 0.56 0.42"
-             width="256" height="256"/>
-    <material name="table" texture="wood" texrepeat="8 6" reflectance="0"/>
+    <material name="table" rgba="0.7 0.58 0.44 1" reflectance="0"/>
   </asset>
   <default>
     <default class="object">
@@ -28,7 +31,7 @@ is the plane z = 0. Included by each task's scene.xml. -->
   <worldbody>
     <light name="key" pos="0.3 -0.3 1.2" dir="-0.25 0.25 -1" directional="true"
            castshadow="false" diffuse="0.5 0.5 0.5" specular="0 0 0"/>
-    <geom name="table" type="box" size="0.4 0.3 0.02" pos="0 0 -0.02" material="table"
+    <geom name="table" type="box" size="0.7 0.6 0.02" pos="0 0 -0.02" material="table"
           condim="4" friction="1 0.005 0.0001"/>
     <camera name="overview" pos="0.55 -0.55 0.6" xyaxes="0.707 0.707 0 -0.45 0.45 0.77"
             fovy="45"/>

@@ -13,6 +13,7 @@ from srlab.task import Grip, Move, PlacedObject, Stage, Task
 
 HALF = 0.02  # cube half size
 PAD_HALF, PAD_TOP = 0.045, 0.005
+PLACE_CLEARANCE = 0.05  # held cube base above its support at the place bottleneck
 
 
 def _grasp(name: str, cube: str) -> Stage:
@@ -25,9 +26,10 @@ def _grasp(name: str, cube: str) -> Stage:
 
 
 def _place(name: str, support: str, height: float) -> Stage:
-    # The held cube's base 2 cm above the support's top; lower it to 2 mm and let go.
+    # The held cube's base 5 cm above the support's top, clear of the other cube (4 cm tall)
+    # on the way in; lower it to 2 mm and let go.
     return Stage(name, support, (0.0, 0.0, height, 0.0), (
-        Move((0, 0, -0.018, 0), speed=0.03),
+        Move((0, 0, -PLACE_CLEARANCE + 0.002, 0), speed=0.04),
         Grip(close=False, duration=0.5),
         Move((0, 0, 0.06, 0)),
     ))
@@ -44,9 +46,9 @@ class StackTask(Task):
     def stages(self):
         all_stages = (
             _grasp("grasp_a", "cube_a"),
-            _place("place_a_on_pad", "pad", PAD_TOP / 2 + 0.02 + HALF),
+            _place("place_a_on_pad", "pad", PAD_TOP / 2 + PLACE_CLEARANCE + HALF),
             _grasp("grasp_b", "cube_b"),
-            _place("place_b_on_a", "cube_a", HALF + 0.02 + HALF),
+            _place("place_b_on_a", "cube_a", HALF + PLACE_CLEARANCE + HALF),
         )
         return all_stages[: self.cfg.stages]
 

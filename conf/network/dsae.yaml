@@ -1,0 +1,9 @@
+# The paper's networks: a stage-recognition net, and per stage a bottleneck-reaching and a
+# bottleneck-reached net, each a Deep Spatial Autoencoder (K = task.keypoints) with an MLP head.
+defaults:
+  - base_network
+  - _self_
+
+_target_: srlab.learner.SelfReplayModule
+name: dsae
+shared_encoder: false

@@ -1,0 +1,7 @@
+# One DSAE feeds every head: fewer parameters and one encoder pass per control step.
+defaults:
+  - dsae
+  - _self_
+
+name: dsae_shared
+shared_encoder: true

@@ -1,0 +1,131 @@
+"""Self-Replay collection: after one demo and one reset, the robot gathers its own data.
+
+For each stage j in turn: from start poses around the bottleneck ``s_b,j`` the gripper returns
+to it under the reaching controller, every control step recorded as ``(o_t, s_e,t, s_b,j, j)``;
+then it goes to ``s_b,j`` and replays the demo's interaction ``A_j``, which really changes the
+scene, and moves on to stage j+1.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+
+from srlab.config import CollectorConfig, LabelConfig
+from srlab.dataset import TrajectoryStore
+from srlab.demo import Demo
+from srlab.geometry import wrap_angle
+from srlab.labels import reach_velocity, relative_bottleneck, velocity_limits
+from srlab.seeding import COLLECT, generator
+
+log = logging.getLogger(__name__)
+
+
+class RandomCollector:
+    """Random Self-Replay. Start poses are uniform around the bottleneck (see the config)."""
+
+    def __init__(self, cfg: CollectorConfig, labels: LabelConfig, task, robot, demo: Demo,
+                 store: TrajectoryStore, trajectories_per_stage: int, seed: int):
+        self.cfg, self.labels = cfg, labels
+        self.task, self.robot, self.demo, self.store = task, robot, demo, store
+        self.per_stage = trajectories_per_stage
+        self.seed = seed
+        self.limits = velocity_limits(robot.cfg.max_linear_speed, robot.cfg.max_yaw_rate)
+
+    # -- start poses ---------------------------------------------------------------------------
+    def sample_start(self, stage: int, index: int) -> np.ndarray:
+        """A start pose (4,) for trajectory ``index`` of ``stage``, from its own stream."""
+        cfg = self.cfg
+        rng = generator(self.seed, COLLECT, stage, index)
+        bottleneck = self.demo.bottleneck_poses[stage]
+        low, high = np.asarray(self.robot.cfg.workspace_low), np.asarray(self.robot.cfg.workspace_high)
+        if rng.random() < cfg.near_fraction:
+            xy_range, z_top, yaw_range = np.full(2, cfg.near_xy), bottleneck[2] + cfg.near_z, cfg.near_yaw_deg
+        else:
+            xy_range, z_top, yaw_range = np.asarray(cfg.xy_range), cfg.z_max, cfg.yaw_range_deg
+        xy = bottleneck[:2] + rng.uniform(-1, 1, 2) * xy_range
+        z = rng.uniform(bottleneck[2], max(bottleneck[2], z_top))
+        yaw = bottleneck[3] + rng.uniform(-0.5, 0.5) * math.radians(yaw_range)
+        pose = np.array([*xy, z, wrap_angle(yaw)])
+        pose[:3] = np.clip(pose[:3], low, high)
+        return pose
+
+    # -- one return trajectory -----------------------------------------------------------------
+    def other_objects(self, stage: int) -> list[str]:
+        """Placed objects this stage is not about: not its reference, not held, not touching.
+
+        Their pixels are recorded (from the simulator's segmentation) so training can decouple
+        them from the labels: in the one scene Self-Replay sees they never move relative to the
+        reference object, which would otherwise teach the networks to reach relative to them.
+        """
+        robot, reference = self.robot, self.demo.references[stage]
+        model = robot.model
+        keep = {reference}
+        for body in (reference, *(o.body for o in self.task.objects)):
+            if body == reference or robot.touching_gripper(body):
+                keep |= {body} | {model.body(int(b)).name for b in robot.contacts(body)}
+        return [o.body for o in self.task.objects if o.body not in keep]
+
+    def return_to_bottleneck(self, bottleneck: np.ndarray, grip: float,
+                             others: list[str] | None = None):
+        """Drive back under the reaching controller; returns images, poses and segmentations
+        (0 table, 1 ``others``, 2 anything else: the reference, a held object, the gripper)."""
+        robot = self.robot
+        images, poses, masks = [], [], []
+        stop_yaw = math.radians(self.cfg.stop_yaw_deg)
+        for _ in range(self.cfg.max_steps_per_trajectory):
+            pose = robot.pose()
+            images.append(robot.observe())
+            poses.append(pose)
+            masks.append(robot.body_classes([others or []]))
+            rel = relative_bottleneck(pose, bottleneck)
+            if np.linalg.norm(rel[:3]) < self.cfg.stop_position and abs(rel[3]) < stop_yaw:
+                break
+            velocity = reach_velocity(rel, self.labels, self.limits)[0]
+            robot.step(np.append(velocity, grip))
+        return np.array(images, dtype=np.uint8), np.array(poses), np.array(masks, dtype=np.uint8)
+
+    # -- the whole collection ------------------------------------------------------------------
+    def run(self, progress_bar=None) -> dict:
+        """Collect every stage, resuming from the store's checkpoint. Returns a summary."""
+        robot, demo = self.robot, self.demo
+        resumed = self.store.load_state()
+        if resumed is None:
+            # The operator's one reset of the scene to the demo configuration.
+            robot.reset(demo.placement)
+            state = {"stage": 0, "index": 0, "replays": []}
+            self.store.save_state(state, robot.get_state())
+        else:
+            state, sim = resumed
+            robot.set_state(sim)
+        total = self.per_stage * demo.num_stages
+        if progress_bar is not None:
+            progress_bar.reset(total=total)
+            progress_bar.update(state["stage"] * self.per_stage + state["index"])
+        while state["stage"] < demo.num_stages:
+            j = state["stage"]
+            bottleneck = demo.bottleneck_poses[j]
+            grip = float(demo.interaction_actions[j][0][4])
+            while state["index"] < self.per_stage:
+                k = state["index"]
+                robot.move_to(self.sample_start(j, k))
+                images, poses, masks = self.return_to_bottleneck(bottleneck, grip,
+                                                                 self.other_objects(j))
+                self.store.write(j, k, images, poses, bottleneck, masks)
+                state["index"] = k + 1
+                self.store.save_state(state, robot.get_state())
+                if progress_bar is not None:
+                    progress_bar.update(1)
+            robot.move_to(bottleneck)
+            for action in demo.interaction_actions[j]:
+                robot.step(action)
+            state["replays"].append({"stage": j, "progress_after": self.task.progress(robot)})
+            log.info("stage %d collected; after replaying its interaction the scene shows %d "
+                     "stage(s) done", j, state["replays"][-1]["progress_after"])
+            state["stage"], state["index"] = j + 1, 0
+            self.store.save_state(state, robot.get_state())
+        return {"replays": state["replays"], "robot_time_s": robot.sim_time,
+                "resets": 1, "sizes": self.store.sizes(),
+                "fingerprint": self.store.fingerprint()}

@@ -1,0 +1,58 @@
+"""The test-time controller: every control step, from one wrist image,
+
+    stage j = argmax n(o);  if r_j(o): replay A_j  else: execute pi_j(o).
+
+The stage is re-predicted every step, so a dropped object sends the robot back a stage.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from srlab.demo import Demo
+
+
+@dataclass
+class Decision:
+    stage: int
+    reached: bool
+    velocity: np.ndarray  # (4,) gripper frame, m/s and rad/s
+    grip: float  # the grip the demo held at this stage's bottleneck
+    stage_prob: float
+    reached_prob: float
+
+
+class SelfReplayController:
+    """``policy.predict(image)`` gives stage_probs (1, S), action (1, S, 4), reached_prob (1, S)."""
+
+    def __init__(self, policy, demo: Demo, limits: np.ndarray, reached_threshold: float = 0.5,
+                 agreement_distance: float | None = None, gain_linear: float = 1.0):
+        """``agreement_distance`` (m): if set, r_j fires only while pi_j agrees the bottleneck
+        is that close (its unsaturated command is gain * distance)."""
+        self.policy = policy
+        self.agreement_distance = agreement_distance
+        self.gain_linear = gain_linear
+        self.demo = demo
+        self.limits = np.asarray(limits, float)
+        self.threshold = reached_threshold
+        # Reaching keeps the grip the operator had at each bottleneck (open before a grasp,
+        # closed while carrying).
+        self.grips = [float(a[0][4]) for a in demo.interaction_actions]
+
+    def decide(self, image: np.ndarray) -> Decision:
+        out = self.policy.predict(image)
+        j = int(np.argmax(out["stage_probs"][0]))
+        reached_prob = float(out["reached_prob"][0, j])
+        velocity = np.clip(out["action"][0, j], -1, 1) * self.limits
+        reached = reached_prob > self.threshold
+        if reached and self.agreement_distance is not None:
+            reached = np.linalg.norm(velocity[:3]) / self.gain_linear < self.agreement_distance
+        return Decision(stage=j, reached=bool(reached), velocity=velocity,
+                        grip=self.grips[j], stage_prob=float(out["stage_probs"][0, j]),
+                        reached_prob=reached_prob)
+
+    def interaction(self, stage: int) -> np.ndarray:
+        """(T, 5) the demo's recorded interaction actions of ``stage``, replayed open-loop."""
+        return self.demo.interaction_actions[stage]

@@ -1,0 +1,74 @@
+"""Evaluation: test configurations the robot has never seen, judged by the task's predicate.
+
+Returns numbers (per-episode records and their summary); the caller decides where they go.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import imageio.v3 as iio
+import numpy as np
+
+from srlab.controller import SelfReplayController
+from srlab.geometry import compose, pose_error
+from srlab.pictures import side_by_side, upscale
+from srlab.robot import PhysicsError
+from srlab.seeding import eval_rng
+
+VIDEO_EVERY = 2  # keep every 2nd control step in the videos
+
+
+def run_episode(task, robot, controller: SelfReplayController, placement, max_steps: int,
+                video: list | None = None) -> dict:
+    """One test episode; appends (overview | wrist) frames to ``video`` if given."""
+    demo = controller.demo
+    robot.reset(placement)
+    alignments, end = [], "step_limit"
+
+    def frame() -> None:
+        if video is not None and robot.steps % VIDEO_EVERY == 0:
+            video.append(side_by_side(robot.render(height=128, width=170),
+                                      upscale(robot.observe(), 128)))
+
+    try:
+        while robot.steps < max_steps:
+            frame()
+            decision = controller.decide(robot.observe())
+            j = decision.stage
+            if not decision.reached:
+                robot.step(np.append(decision.velocity, decision.grip))
+                continue
+            true_bottleneck = compose(robot.body_pose(demo.references[j]), demo.bottleneck_offsets[j])
+            position, yaw = pose_error(robot.pose(), true_bottleneck)
+            alignments.append({"stage": j, "step": robot.steps, "position_error_mm": 1000 * position,
+                               "yaw_error_deg": math.degrees(yaw)})
+            for action in controller.interaction(j):
+                frame()
+                robot.step(action)
+            if j == demo.num_stages - 1:
+                end = "done"
+                break
+    except PhysicsError as err:
+        end = f"physics: {err}"
+    progress = task.progress(robot) if not end.startswith("physics") else 0
+    return {"success": progress == task.num_stages, "stages_completed": progress,
+            "steps": robot.steps, "end": end, "alignments": alignments}
+
+
+def evaluate(task, robot, controller: SelfReplayController, episodes: int, eval_seed: int,
+             max_steps: int, video_dir: Path | None = None, videos: int = 0,
+             progress_bar=None) -> list[dict]:
+    records = []
+    for i in range(episodes):
+        placement = task.sample_placement(eval_rng(eval_seed, i))
+        video = [] if video_dir is not None and i < videos else None
+        record = run_episode(task, robot, controller, placement, max_steps, video)
+        if video:
+            video_dir.mkdir(parents=True, exist_ok=True)
+            iio.imwrite(video_dir / f"episode_{i:03d}.gif", np.stack(video), duration=100, loop=0)
+        records.append({"test_config": i, "eval_seed": eval_seed, **record})
+        if progress_bar is not None:
+            progress_bar.update(1)
+    return records

@@ -1,0 +1,285 @@
+"""The one training module of Self-Replay: stage classifier, reach policies, reached classifiers.
+
+Nets, named as in the paper and used as keys throughout (``net`` arguments, module dicts):
+
+- ``stage``: the stage classifier n(o), wrist image -> logits over the ``num_stages`` stages.
+- ``reach_{j}``: stage j's bottleneck-reaching policy pi_j(o) -> (vx, vy, vz, vyaw), the
+  gripper-frame velocity normalised to [-1, 1] (tanh output).
+- ``reached_{j}``: stage j's bottleneck-reached classifier r_j(o) -> one logit.
+
+Each net is a DSAE (keypoints) plus an MLP head. By default every net has its own DSAE, as in the
+paper, so each learns keypoints for its own question; ``shared_encoder=True`` feeds all heads
+from one DSAE. Stage j's reach and reached nets only ever learn from frames of stage j.
+"""
+
+from __future__ import annotations
+
+import lightning as L
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from srlab.networks import DSAE, MLPHead
+
+SHARED = "shared"
+
+
+def reach_net(stage: int) -> str:
+    return f"reach_{stage}"
+
+
+def reached_net(stage: int) -> str:
+    return f"reached_{stage}"
+
+
+class SelfReplayModule(L.LightningModule):
+    """Trains every Self-Replay net from batches of self-replayed wrist frames.
+
+    A batch is a dict:
+      ``image`` uint8 (B, H, W, 3), as rendered; ``stage`` int64 (B,), in [0, num_stages);
+      ``action`` float32 (B, 4), gripper-frame (vx, vy, vz, vyaw) in [-1, 1];
+      ``reached`` float32 (B,), 1 where the frame is at its stage's bottleneck;
+      ``relative_pose`` float32 (B, 4), gripper pose relative to the bottleneck (not used by
+      these losses, accepted so richer heads can share the dataset).
+    """
+
+    def __init__(
+        self,
+        num_stages: int,
+        keypoints: int = 16,
+        shared_encoder: bool = False,
+        lr: float = 1e-3,
+        weight_decay: float = 0.0,
+        recon_weight: float = 1.0,
+        reached_pos_weight: float = 5.0,
+        hidden: tuple = (256, 256),
+        image_size: int = 64,
+    ):
+        super().__init__()
+        self.save_hyperparameters()
+        if num_stages < 1:
+            raise ValueError(f"num_stages must be >= 1, got {num_stages}")
+        self.num_stages = num_stages
+        self.shared_encoder = shared_encoder
+        out_dims = {"stage": num_stages}
+        for j in range(num_stages):
+            out_dims[reach_net(j)] = 4
+            out_dims[reached_net(j)] = 1
+        self.nets = tuple(out_dims)
+        encoder_names = (SHARED,) if shared_encoder else self.nets
+        self.encoders = nn.ModuleDict(
+            {name: DSAE(keypoints, image_size=image_size) for name in encoder_names})
+        self.heads = nn.ModuleDict(
+            {name: MLPHead(2 * keypoints, dim, hidden) for name, dim in out_dims.items()})
+        self.register_buffer("reached_pos_weight", torch.tensor(float(reached_pos_weight)),
+                             persistent=False)
+
+    def encoder(self, net: str) -> DSAE:
+        """The DSAE that feeds ``net`` ("stage", "reach_{j}" or "reached_{j}")."""
+        if net not in self.heads:
+            raise ValueError(f"unknown net {net!r}; expected one of {self.nets}")
+        return self.encoders[SHARED if self.shared_encoder else net]
+
+    def images_to_input(self, images: np.ndarray | torch.Tensor) -> torch.Tensor:
+        """uint8 (B, H, W, 3) or (H, W, 3) -> float (B, 3, H, W) in [0, 1], module's device."""
+        if isinstance(images, np.ndarray) and not images.flags.writeable:
+            # torch cannot wrap a read-only array without a warning; the copy is one small frame.
+            images = images.copy()
+        images = torch.as_tensor(images)
+        if images.dtype != torch.uint8:
+            raise TypeError(f"images must be uint8 as rendered, got {images.dtype}")
+        if images.dim() == 3:
+            images = images.unsqueeze(0)
+        return images.to(self.device).permute(0, 3, 1, 2).float().div_(255)
+
+    def forward(self, images: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Every net on every frame.
+
+        images: float (B, 3, H, W) in [0, 1] -> ``stage_logits`` (B, S), ``action`` (B, S, 4) in
+        [-1, 1], ``reached_logits`` (B, S), where S = num_stages.
+        """
+        if self.shared_encoder:
+            keypoints = self.encoders[SHARED].encode(images).flatten(1)
+            features = dict.fromkeys(self.nets, keypoints)
+        else:
+            features = {net: self.encoders[net].encode(images).flatten(1) for net in self.nets}
+        stages = range(self.num_stages)
+        return {
+            "stage_logits": self.heads["stage"](features["stage"]),
+            "action": torch.stack(
+                [torch.tanh(self.heads[reach_net(j)](features[reach_net(j)])) for j in stages], 1),
+            "reached_logits": torch.cat(
+                [self.heads[reached_net(j)](features[reached_net(j)]) for j in stages], 1),
+        }
+
+    def _run(self, batch: dict) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor]]:
+        """Losses of a mixed-stage batch, and the predictions that validation scores.
+
+        Frames are sorted by stage once, so stage j's DSAEs run on stage j's frames only; the
+        per-frame reach and reached terms are then means over the whole batch, each frame
+        scored by its own stage's heads. A stage with no frames in the batch adds no term.
+        """
+        images = self.images_to_input(batch["image"])
+        stage = batch["stage"]
+        recon_target = self.encoder("stage").recon_target(images)
+        recon_losses = []
+
+        def encode(net: str, x: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+            keypoints, reconstruction = self.encoders[net](x)
+            recon_losses.append(F.mse_loss(reconstruction, target))
+            return keypoints.flatten(1)
+
+        if self.shared_encoder:
+            shared_features = encode(SHARED, images, recon_target)
+            stage_features = shared_features
+        else:
+            stage_features = encode("stage", images, recon_target)
+        stage_logits = self.heads["stage"](stage_features)
+
+        order = torch.argsort(stage, stable=True)
+        counts = torch.bincount(stage, minlength=self.num_stages).tolist()
+        if len(counts) > self.num_stages:
+            raise ValueError(f"stage labels reach {len(counts) - 1}, module has {self.num_stages}")
+        if self.shared_encoder:
+            stage_splits = shared_features[order].split(counts)
+        else:
+            stage_splits = tuple(zip(images[order].split(counts),
+                                     recon_target[order].split(counts)))
+        actions, reached_logits = [], []
+        for j, count in enumerate(counts):
+            if count == 0:
+                continue
+            if self.shared_encoder:
+                reach_features = reached_features = stage_splits[j]
+            else:
+                x, target = stage_splits[j]
+                reach_features = encode(reach_net(j), x, target)
+                reached_features = encode(reached_net(j), x, target)
+            actions.append(torch.tanh(self.heads[reach_net(j)](reach_features)))
+            reached_logits.append(self.heads[reached_net(j)](reached_features).squeeze(1))
+        action, reached = torch.cat(actions), torch.cat(reached_logits)
+        action_target, reached_target = batch["action"][order], batch["reached"][order]
+
+        losses = {
+            "stage_loss": F.cross_entropy(stage_logits, stage),
+            "reach_loss": F.mse_loss(action, action_target),
+            "reached_loss": F.binary_cross_entropy_with_logits(
+                reached, reached_target, pos_weight=self.reached_pos_weight),
+            # Summed, not averaged: each DSAE has its own weights, so each gets its full
+            # reconstruction gradient however many DSAEs ran on this batch.
+            "recon_loss": torch.stack(recon_losses).sum(),
+        }
+        losses["loss"] = (losses["stage_loss"] + losses["reach_loss"] + losses["reached_loss"]
+                          + self.hparams.recon_weight * losses["recon_loss"])
+        predictions = {"stage_logits": stage_logits, "reached_logits": reached,
+                       "reached_target": reached_target}
+        return losses, predictions
+
+    def losses(self, batch: dict) -> dict[str, torch.Tensor]:
+        """``loss`` (the total to minimise), ``stage_loss``, ``reach_loss``, ``reached_loss``,
+        ``recon_loss``: scalar tensors for one batch (the dict described on the class)."""
+        return self._run(batch)[0]
+
+    def training_step(self, batch: dict, batch_idx: int) -> torch.Tensor:
+        losses = self.losses(batch)
+        batch_size = batch["stage"].shape[0]
+        for name, value in losses.items():
+            self.log(f"train/{name}", value, on_step=True, on_epoch=True,
+                     prog_bar=name == "loss", batch_size=batch_size)
+        return losses["loss"]
+
+    def validation_step(self, batch: dict, batch_idx: int) -> None:
+        losses, predictions = self._run(batch)
+        stage = batch["stage"]
+        batch_size = stage.shape[0]
+        reached_pred = predictions["reached_logits"] > 0
+        reached_true = predictions["reached_target"] > 0.5
+        metrics = {
+            "val/loss": losses["loss"],
+            "val/stage_acc": (predictions["stage_logits"].argmax(1) == stage).float().mean(),
+            "val/reach_mse": losses["reach_loss"],
+            "val/reached_acc": (reached_pred == reached_true).float().mean(),
+        }
+        for name, value in metrics.items():
+            self.log(name, value, on_epoch=True, prog_bar=name == "val/loss",
+                     batch_size=batch_size)
+        positives = int(reached_true.sum())
+        if positives:
+            # Weighting each batch by its positives makes the epoch mean the pooled recall.
+            self.log("val/reached_recall", reached_pred[reached_true].float().mean(),
+                     on_epoch=True, batch_size=positives)
+
+    def configure_optimizers(self) -> torch.optim.Optimizer:
+        return torch.optim.Adam(self.parameters(), lr=self.hparams.lr,
+                                weight_decay=self.hparams.weight_decay)
+
+    @torch.no_grad()
+    def predict(self, images: np.ndarray | torch.Tensor) -> dict[str, np.ndarray]:
+        """What the controller needs at one control step, for every stage at once.
+
+        images: uint8 (B, H, W, 3), or one (H, W, 3) frame, taken as a batch of one ->
+        ``stage_probs`` (B, S), ``action`` (B, S, 4) in [-1, 1] (gripper-frame normalised
+        velocity per stage's reach policy), ``reached_prob`` (B, S). Runs in eval mode and
+        restores the previous mode.
+        """
+        was_training = self.training
+        self.eval()
+        try:
+            out = self(self.images_to_input(images))
+        finally:
+            self.train(was_training)
+        return {
+            "stage_probs": torch.softmax(out["stage_logits"], 1).cpu().numpy(),
+            "action": out["action"].cpu().numpy(),
+            "reached_prob": torch.sigmoid(out["reached_logits"]).cpu().numpy(),
+        }
+
+    @torch.no_grad()
+    def keypoint_figure(self, images: np.ndarray | torch.Tensor, net: str = "stage",
+                        scale: int = 4) -> np.ndarray:
+        """What ``net``'s DSAE sees, for up to 4 frames.
+
+        images: uint8 (B, H, W, 3) -> uint8 (n * H * scale, 3 * W * scale, 3), n = min(B, 4);
+        one row per frame: the frame, the DSAE's grey reconstruction, the frame with its
+        keypoints as coloured dots (keypoint i has the same colour in every row).
+        """
+        encoder = self.encoder(net)
+        frames = images.cpu().numpy() if isinstance(images, torch.Tensor) else np.asarray(images)
+        frames = frames[None] if frames.ndim == 3 else frames[:4]
+        was_training = self.training
+        self.eval()
+        try:
+            keypoints, reconstruction = encoder(self.images_to_input(frames))
+        finally:
+            self.train(was_training)
+        n, h, w, _ = frames.shape
+        reconstruction = F.interpolate(reconstruction, size=(h, w), mode="nearest")
+        grey = (reconstruction[:, 0] * 255).round().clamp(0, 255).byte().cpu().numpy()
+        keypoints = keypoints.cpu().numpy()
+        colours = _hue_wheel(keypoints.shape[1])
+        rows = []
+        for i in range(n):
+            row = np.concatenate([frames[i], np.repeat(grey[i, :, :, None], 3, 2), frames[i]], 1)
+            row = row.repeat(scale, axis=0).repeat(scale, axis=1)
+            _draw_dots(row[:, 2 * w * scale:], keypoints[i], colours, radius=max(scale - 1, 1))
+            rows.append(row)
+        return np.ascontiguousarray(np.concatenate(rows, axis=0))
+
+
+def _hue_wheel(k: int) -> np.ndarray:
+    """(k, 3) uint8 fully saturated colours at evenly spaced hues."""
+    hue = np.arange(k) / k * 6
+    rgb = np.stack([np.abs(hue - 3) - 1, 2 - np.abs(hue - 2), 2 - np.abs(hue - 4)], -1)
+    return (np.clip(rgb, 0, 1) * 255).astype(np.uint8)
+
+
+def _draw_dots(panel: np.ndarray, keypoints: np.ndarray, colours: np.ndarray, radius: int) -> None:
+    """Paint discs in place on panel (H, W, 3) at keypoints (K, 2), (x, y) in [-1, 1]."""
+    h, w, _ = panel.shape
+    # Pixel-centre convention of srlab.networks: x = -1 is the left edge of column 0.
+    cx = (keypoints[:, 0] + 1) / 2 * w - 0.5
+    cy = (keypoints[:, 1] + 1) / 2 * h - 0.5
+    ys, xs = np.ogrid[:h, :w]
+    for x, y, colour in zip(cx, cy, colours):
+        panel[(xs - x) ** 2 + (ys - y) ** 2 <= radius ** 2] = colour

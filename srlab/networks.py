@@ -1,0 +1,140 @@
+"""Network parts of Self-Replay: the deep spatial autoencoder and the MLP heads on its keypoints.
+
+Every Self-Replay network (stage classifier, reach policy, reached classifier) looks at the wrist
+image through a DSAE (Finn et al., 2016): a small conv net whose last feature maps are reduced by a
+spatial soft-argmax to K image-plane keypoints, trained to reconstruct a downsampled grey image
+from those keypoints alone, so the keypoints settle on the objects that move in the image.
+
+Image-plane coordinates are normalised to [-1, 1] with x along the width and y along the height,
+at pixel centres as in ``align_corners=False``: pixel column ``c`` of ``W`` has
+``x = (2c + 1) / W - 1``. With that convention a feature map at any resolution (here the
+stride-2 map) and the input image share coordinates, so keypoints can be drawn straight on it.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+# ITU-R BT.601 luma weights, the usual grey conversion.
+_LUMA = (0.299, 0.587, 0.114)
+
+
+def _pixel_centres(n: int) -> torch.Tensor:
+    """(n,) normalised coordinates of the centres of ``n`` pixels."""
+    return (2 * torch.arange(n, dtype=torch.float32) + 1) / n - 1
+
+
+class SpatialSoftArgmax(nn.Module):
+    """Expected image-plane location of each feature channel under a softmax over its pixels.
+
+    ``temperature`` divides the features before the softmax; lower is sharper. Finn et al. learn
+    it, which lets the DSAE trade keypoint precision against gradient spread during training.
+    """
+
+    def __init__(self, height: int, width: int, temperature: float = 1.0, learnable: bool = True):
+        super().__init__()
+        if temperature <= 0:
+            raise ValueError(f"temperature must be positive, got {temperature}")
+        self.height, self.width = height, width
+        ys, xs = torch.meshgrid(_pixel_centres(height), _pixel_centres(width), indexing="ij")
+        # (H*W, 2) grid of (x, y), so one matmul turns the softmax weights into coordinates.
+        self.register_buffer("grid", torch.stack([xs, ys], dim=-1).reshape(-1, 2), persistent=False)
+        log_temperature = torch.tensor(float(temperature)).log()
+        if learnable:
+            # Learned in log space so it stays positive.
+            self.log_temperature = nn.Parameter(log_temperature)
+        else:
+            self.register_buffer("log_temperature", log_temperature)
+
+    @property
+    def temperature(self) -> torch.Tensor:
+        return self.log_temperature.exp()
+
+    def forward(self, features: torch.Tensor) -> torch.Tensor:
+        """features: float (B, K, H, W) -> keypoints: float (B, K, 2), (x, y) in [-1, 1]."""
+        b, k, h, w = features.shape
+        if (h, w) != (self.height, self.width):
+            raise ValueError(f"feature maps are {h}x{w}, this layer was built for "
+                             f"{self.height}x{self.width}")
+        weights = torch.softmax(features.reshape(b, k, h * w) / self.temperature, dim=-1)
+        return weights @ self.grid
+
+
+class MLPHead(nn.Module):
+    """Fully connected ReLU net: (B, in_dim) -> (B, out_dim), linear output."""
+
+    def __init__(self, in_dim: int, out_dim: int, hidden: Sequence[int] = (256, 256)):
+        super().__init__()
+        layers: list[nn.Module] = []
+        width = in_dim
+        for h in hidden:
+            layers += [nn.Linear(width, h), nn.ReLU(inplace=True)]
+            width = h
+        layers.append(nn.Linear(width, out_dim))
+        self.net = nn.Sequential(*layers)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.net(x)
+
+
+def _norm_groups(channels: int, most: int = 8) -> int:
+    return next(g for g in range(min(most, channels), 0, -1) if channels % g == 0)
+
+
+class DSAE(nn.Module):
+    """Deep spatial autoencoder: RGB image -> K keypoints, and a grey reconstruction from them.
+
+    Encoder: ``len(channels)`` conv layers (the first stride 2) with GroupNorm and ReLU, a last
+    conv to ``keypoints`` maps, then :class:`SpatialSoftArgmax`. GroupNorm rather than BatchNorm
+    because Self-Replay trains each stage's networks on that stage's share of a batch, which can
+    be a handful of frames, and runs them one frame at a time in the control loop; GroupNorm
+    behaves the same at every batch size and in train and eval mode.
+
+    Decoder: an MLP from the 2K coordinates to a ``recon_size`` x ``recon_size`` grey image in
+    [0, 1]; it sees nothing but the keypoints, which is what makes them informative.
+    """
+
+    def __init__(self, keypoints: int, image_size: int = 64, recon_size: int = 32,
+                 channels: Sequence[int] = (32, 32)):
+        super().__init__()
+        if not channels:
+            raise ValueError("channels needs at least one conv layer")
+        self.keypoints, self.image_size, self.recon_size = keypoints, image_size, recon_size
+        layers: list[nn.Module] = []
+        width = 3
+        for i, c in enumerate(channels):
+            # A wide strided first layer halves the resolution while still seeing whole edges.
+            kernel, stride = (5, 2) if i == 0 else (3, 1)
+            layers += [nn.Conv2d(width, c, kernel, stride, padding=kernel // 2, bias=False),
+                       nn.GroupNorm(_norm_groups(c), c),
+                       nn.ReLU(inplace=True)]
+            width = c
+        layers.append(nn.Conv2d(width, keypoints, 3, padding=1))
+        self.encoder = nn.Sequential(*layers)
+        feature_size = (image_size + 1) // 2
+        self.soft_argmax = SpatialSoftArgmax(feature_size, feature_size)
+        self.decoder = MLPHead(2 * keypoints, recon_size * recon_size, hidden=(256,))
+        self.register_buffer("luma", torch.tensor(_LUMA).view(1, 3, 1, 1), persistent=False)
+
+    def encode(self, images: torch.Tensor) -> torch.Tensor:
+        """images: float (B, 3, H, W) in [0, 1] -> keypoints (B, K, 2), (x, y) in [-1, 1]."""
+        return self.soft_argmax(self.encoder(images))
+
+    def decode(self, keypoints: torch.Tensor) -> torch.Tensor:
+        """keypoints (B, K, 2) -> reconstruction (B, 1, r, r) in [0, 1]."""
+        flat = self.decoder(keypoints.flatten(1))
+        return torch.sigmoid(flat).view(-1, 1, self.recon_size, self.recon_size)
+
+    def forward(self, images: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """images: float (B, 3, H, W) in [0, 1] -> (keypoints (B, K, 2), recon (B, 1, r, r))."""
+        keypoints = self.encode(images)
+        return keypoints, self.decode(keypoints)
+
+    def recon_target(self, images: torch.Tensor) -> torch.Tensor:
+        """images: float (B, 3, H, W) in [0, 1] -> grey (B, 1, r, r), area-downsampled."""
+        grey = (images * self.luma).sum(dim=1, keepdim=True)
+        return F.interpolate(grey, size=(self.recon_size, self.recon_size), mode="area")

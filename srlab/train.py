@@ -1,0 +1,87 @@
+"""Training: one Lightning module and Trainer for every network config, on the run's dataset.
+
+Checkpoints go to ``<run_dir>/checkpoints/``; an interrupted fit resumes from ``last.ckpt``;
+the finished networks are ``<run_dir>/policy.ckpt``.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from pathlib import Path
+
+import lightning as L
+import torch
+from hydra.utils import get_class
+from lightning.pytorch.callbacks import ModelCheckpoint
+
+from callbacks.keypoints import KeypointFigure
+from srlab.config import Config
+from srlab.datamodule import SelfReplayDataModule
+from srlab.labels import velocity_limits
+
+log = logging.getLogger(__name__)
+POLICY_FILE = "policy.ckpt"
+
+
+def make_logger(cfg: Config, run_dir: Path):
+    """The configured Lightning logger writing under ``run_dir``, or None."""
+    if cfg.logger._target_ is None:
+        return None
+    kwargs = dict(cfg.logger.kwargs)
+    if cfg.logger.name == "wandb":
+        kwargs.setdefault("name", f"{cfg.task.name}-{cfg.collector.name}-s{cfg.seed}")
+    return get_class(cfg.logger._target_)(save_dir=str(run_dir), **kwargs)
+
+
+def network_class(cfg: Config):
+    return get_class(cfg.network._target_)
+
+
+def build_module(cfg: Config, num_stages: int):
+    net = cfg.network
+    return network_class(cfg)(
+        num_stages=num_stages, keypoints=cfg.task.keypoints, shared_encoder=net.shared_encoder,
+        lr=net.lr, weight_decay=net.weight_decay, recon_weight=net.recon_weight,
+        reached_pos_weight=net.reached_pos_weight, hidden=tuple(net.hidden),
+        image_size=cfg.robot.image_size)
+
+
+def train(cfg: Config, run_dir: Path, num_stages: int, logger=None) -> dict:
+    """Fit the networks on ``run_dir/dataset``; returns training facts for results.json."""
+    torch.set_num_threads(max(1, torch.get_num_threads()))
+    L.seed_everything(cfg.seed, workers=True, verbose=False)
+    datamodule = SelfReplayDataModule(
+        run_dir / "dataset", cfg.labels,
+        velocity_limits(cfg.robot.max_linear_speed, cfg.robot.max_yaw_rate),
+        (cfg.task.reached_position, cfg.task.reached_yaw_deg), cfg.budget.batch_size, cfg.seed,
+        cfg.network.val_fraction, cfg.network.shuffle_others)
+    module = build_module(cfg, num_stages)
+    ckpt_dir = run_dir / "checkpoints"
+    # Keeps last.ckpt (and the newest epoch) so an interrupted fit resumes where it stopped.
+    checkpoint = ModelCheckpoint(dirpath=ckpt_dir, save_last=True, every_n_epochs=1)
+    trainer = L.Trainer(
+        max_epochs=cfg.budget.epochs, logger=logger if logger is not None else False,
+        callbacks=[checkpoint, KeypointFigure(run_dir / "figures")],
+        deterministic=True, accelerator="auto", devices=1, default_root_dir=str(run_dir),
+        log_every_n_steps=10, enable_model_summary=False, num_sanity_val_steps=0)
+    resume = ckpt_dir / "last.ckpt"
+    start = time.perf_counter()
+    trainer.fit(module, datamodule=datamodule, ckpt_path=str(resume) if resume.exists() else None)
+    seconds = time.perf_counter() - start
+    trainer.save_checkpoint(run_dir / POLICY_FILE)
+    metrics = {k: float(v) for k, v in trainer.callback_metrics.items()}
+    samples = len(datamodule.train_set) * cfg.budget.epochs
+    log.info("trained %d epochs on %d frames in %.0f s", cfg.budget.epochs,
+             len(datamodule.train_set), seconds)
+    return {"epochs": cfg.budget.epochs, "train_frames": len(datamodule.train_set),
+            "val_frames": len(datamodule.val_set), "seconds": seconds,
+            "samples_per_second": samples / seconds if seconds > 0 else None,
+            "final_metrics": metrics}
+
+
+def load_policy(cfg: Config, run_dir: Path):
+    path = run_dir / POLICY_FILE
+    module = network_class(cfg).load_from_checkpoint(path, map_location="cpu")
+    module.eval()
+    return module

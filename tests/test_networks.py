@@ -1,0 +1,255 @@
+"""DSAE, heads and the Self-Replay training module, on synthetic frames made here."""
+
+from __future__ import annotations
+
+import lightning as L
+import numpy as np
+import pytest
+import torch
+from torch.utils.data import DataLoader, Dataset
+
+from srlab.learner import SelfReplayModule, reach_net, reached_net
+from srlab.networks import DSAE, MLPHead, SpatialSoftArgmax
+
+# Lightning's advice to add DataLoader workers does not apply to in-memory tensors on 2 cores.
+pytestmark = pytest.mark.filterwarnings("ignore:.*does not have many workers:UserWarning")
+
+
+class FrameDataset(Dataset):
+    """Indexes a dict of equal-length tensors into per-frame dicts, as the real dataset does."""
+
+    def __init__(self, frames: dict[str, torch.Tensor]):
+        self.frames = frames
+
+    def __len__(self) -> int:
+        return len(self.frames["stage"])
+
+    def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
+        return {k: v[i] for k, v in self.frames.items()}
+
+
+def square_frames(n: int, rng: np.random.Generator, size: int = 32, side: int = 6) -> dict:
+    """A bright square at a random place on a dim noisy background, labelled like Self-Replay.
+
+    ``action``: the square's offset from the image centre, normalised to [-1, 1], in (vx, vy);
+    ``stage``: 0 if the square is in the left half, 1 if in the right;
+    ``reached``: the square's centre within 2 px of the image centre on both axes.
+    """
+    images = rng.integers(0, 40, (n, size, size, 3), dtype=np.uint8)
+    corners = rng.integers(0, size - side + 1, (n, 2))  # (col, row) of the top-left pixel
+    for image, (col, row) in zip(images, corners):
+        image[row:row + side, col:col + side] = (255, 220, 60)
+    offset = (corners + side / 2 - size / 2) / (size / 2 - side / 2)
+    centre_error = np.abs(corners + side / 2 - size / 2)
+    return {
+        "image": torch.from_numpy(images),
+        "stage": torch.from_numpy((offset[:, 0] > 0).astype(np.int64)),
+        "action": torch.from_numpy(
+            np.concatenate([offset, np.zeros((n, 2))], axis=1).astype(np.float32)),
+        "reached": torch.from_numpy((centre_error <= 2).all(axis=1).astype(np.float32)),
+        "relative_pose": torch.zeros(n, 4),
+    }
+
+
+def random_batch(num_stages: int, stages: list[int], size: int = 64, seed: int = 0) -> dict:
+    g = torch.Generator().manual_seed(seed)
+    b = len(stages)
+    return {
+        "image": torch.randint(0, 256, (b, size, size, 3), dtype=torch.uint8, generator=g),
+        "stage": torch.tensor(stages, dtype=torch.int64),
+        "action": torch.rand(b, 4, generator=g) * 2 - 1,
+        "reached": (torch.rand(b, generator=g) < 0.3).float(),
+        "relative_pose": torch.zeros(b, 4),
+    }
+
+
+def quiet_trainer(**kwargs) -> L.Trainer:
+    return L.Trainer(accelerator="cpu", devices=1, logger=False, enable_checkpointing=False,
+                     enable_progress_bar=False, enable_model_summary=False, **kwargs)
+
+
+# --- SpatialSoftArgmax -------------------------------------------------------------------------
+
+def test_soft_argmax_finds_a_sharp_peak():
+    h, w = 16, 64
+    features = torch.zeros(2, 3, h, w)
+    features[0, 0, 4, 3 * w // 4] = 50.0  # three quarters along the width, a quarter down
+    features[0, 1, h - 1, 0] = 50.0  # bottom-left corner pixel
+    features[1, 2, h // 2, w // 2] = 50.0
+    keypoints = SpatialSoftArgmax(h, w)(features)
+    assert keypoints.shape == (2, 3, 2)
+    x, y = keypoints[0, 0]
+    assert abs(x - 0.5) < 0.02 and abs(y + 0.5) < 0.07
+    # Pixel centres: the corner pixel's centre is half a pixel inside the [-1, 1] square.
+    torch.testing.assert_close(keypoints[0, 1], torch.tensor([-1 + 1 / w, 1 - 1 / h]))
+    # A flat map has its mass spread evenly, so its expected location is the centre.
+    torch.testing.assert_close(keypoints[0, 2], torch.zeros(2), atol=1e-6, rtol=0)
+
+
+def test_soft_argmax_temperature_sharpens_and_learns():
+    features = torch.zeros(1, 1, 8, 8)
+    features[0, 0, 0, 7] = 2.0  # a weak peak in the top-right corner
+    soft = SpatialSoftArgmax(8, 8, temperature=1.0, learnable=False)(features)
+    sharp = SpatialSoftArgmax(8, 8, temperature=0.05, learnable=False)(features)
+    assert sharp[0, 0, 0] > soft[0, 0, 0] and sharp[0, 0, 1] < soft[0, 0, 1]
+    learnable = SpatialSoftArgmax(8, 8)
+    learnable(features).sum().backward()
+    assert learnable.log_temperature.grad is not None
+    with pytest.raises(ValueError, match="built for 8x8"):
+        learnable(torch.zeros(1, 1, 4, 4))
+
+
+# --- DSAE and heads ----------------------------------------------------------------------------
+
+def test_dsae_shapes_and_ranges():
+    dsae = DSAE(keypoints=8, image_size=64, recon_size=32)
+    images = torch.rand(3, 3, 64, 64)
+    keypoints, reconstruction = dsae(images)
+    assert keypoints.shape == (3, 8, 2) and reconstruction.shape == (3, 1, 32, 32)
+    assert keypoints.abs().max() <= 1 and 0 <= reconstruction.min() <= reconstruction.max() <= 1
+    grey = dsae.recon_target(torch.full((2, 3, 64, 64), 0.5))
+    torch.testing.assert_close(grey, torch.full((2, 1, 32, 32), 0.5))
+
+
+def test_mlp_head_shape():
+    assert MLPHead(10, 3, hidden=(16, 16))(torch.zeros(5, 10)).shape == (5, 3)
+
+
+# --- SelfReplayModule ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("shared_encoder", [False, True])
+def test_module_nets_and_output_shapes(shared_encoder):
+    module = SelfReplayModule(num_stages=3, keypoints=8, shared_encoder=shared_encoder)
+    assert len(module.encoders) == (1 if shared_encoder else 1 + 2 * 3)
+    per_stage = {f(j) for j in range(3) for f in (reach_net, reached_net)}
+    assert set(module.heads) == {"stage", *per_stage}
+    images = module.images_to_input(random_batch(3, [0, 1, 2, 1])["image"])
+    assert images.shape == (4, 3, 64, 64) and images.dtype == torch.float32
+    out = module(images)
+    assert out["stage_logits"].shape == (4, 3)
+    assert out["action"].shape == (4, 3, 4) and out["action"].abs().max() <= 1
+    assert out["reached_logits"].shape == (4, 3)
+    losses = module.losses(random_batch(3, [0, 1, 2, 1]))
+    assert set(losses) == {"loss", "stage_loss", "reach_loss", "reached_loss", "recon_loss"}
+    assert all(torch.isfinite(v) and v.ndim == 0 for v in losses.values())
+
+
+@pytest.mark.filterwarnings("ignore:You are trying to `self.log\\(\\)`:UserWarning")
+@pytest.mark.parametrize("shared_encoder", [False, True])
+def test_batch_without_a_stage_still_trains(shared_encoder):
+    torch.manual_seed(0)
+    module = SelfReplayModule(num_stages=3, keypoints=8, shared_encoder=shared_encoder)
+    optimizer = module.configure_optimizers()
+    before = {name: p.detach().clone() for name, p in module.named_parameters()}
+    loss = module.training_step(random_batch(3, [0, 2, 2, 0, 2]), 0)
+    assert torch.isfinite(loss)
+    loss.backward()
+    optimizer.step()
+    # Stage 1 has no frames: its heads (and, unshared, its DSAEs) get no gradient and stay put.
+    for name in (reach_net(1), reached_net(1)):
+        assert all(p.grad is None for p in module.heads[name].parameters())
+        if not shared_encoder:
+            assert all(p.grad is None for p in module.encoders[name].parameters())
+    for name in (reach_net(0), reached_net(2), "stage"):
+        assert all(p.grad is not None for p in module.heads[name].parameters())
+    changed = {name for name, p in module.named_parameters() if not torch.equal(p, before[name])}
+    assert any(name.startswith("heads.reach_0.") for name in changed)
+    assert not any(name.startswith("heads.reach_1.") for name in changed)
+
+
+def test_uint8_frames_are_required():
+    module = SelfReplayModule(num_stages=2, keypoints=4)
+    with pytest.raises(TypeError, match="uint8"):
+        module.predict(np.zeros((64, 64, 3), np.float32))
+
+
+@pytest.mark.filterwarnings("ignore:You defined a `validation_step` but have no:UserWarning")
+def test_training_learns_reach_and_stage_on_squares():
+    """Trainer.fit on square frames: reach MSE falls fourfold, the stage is told apart."""
+    torch.manual_seed(0)
+    rng = np.random.default_rng(0)
+    train = DataLoader(FrameDataset(square_frames(2048, rng)), batch_size=32, shuffle=True)
+    val = DataLoader(FrameDataset(square_frames(256, rng)), batch_size=128)
+    module = SelfReplayModule(num_stages=2, keypoints=8, image_size=32)
+    trainer = quiet_trainer(max_steps=200)
+    (initial,) = trainer.validate(module, val, verbose=False)
+    trainer.fit(module, train)
+    (final,) = trainer.validate(module, val, verbose=False)
+    assert final["val/reach_mse"] < 0.25 * initial["val/reach_mse"]
+    assert final["val/stage_acc"] > 0.9
+    assert final["val/loss"] < initial["val/loss"]
+    assert 0 <= final["val/reached_recall"] <= 1 and 0 <= final["val/reached_acc"] <= 1
+
+
+def test_same_seed_same_predictions():
+    batch = random_batch(2, [0, 1, 1, 0], seed=3)
+
+    def trained_predictions(seed: int) -> dict[str, np.ndarray]:
+        torch.manual_seed(seed)
+        module = SelfReplayModule(num_stages=2, keypoints=4)
+        optimizer = module.configure_optimizers()
+        for _ in range(3):
+            optimizer.zero_grad()
+            module.losses(batch)["loss"].backward()
+            optimizer.step()
+        return module.predict(batch["image"])
+
+    first, again, other = trained_predictions(0), trained_predictions(0), trained_predictions(1)
+    for key in first:
+        np.testing.assert_array_equal(first[key], again[key])
+    assert not np.array_equal(first["action"], other["action"])
+
+
+def test_stage_labels_beyond_num_stages_are_rejected():
+    module = SelfReplayModule(num_stages=2, keypoints=4)
+    with pytest.raises(ValueError, match="stage labels"):
+        module.losses(random_batch(2, [0, 2]))
+
+
+def test_state_dict_round_trip_keeps_predictions():
+    torch.manual_seed(0)
+    module = SelfReplayModule(num_stages=2, keypoints=4, shared_encoder=True, hidden=(32,))
+    restored = SelfReplayModule(**module.hparams)
+    restored.load_state_dict(module.state_dict())
+    images = random_batch(2, [0, 1])["image"]
+    for key, value in module.predict(images).items():
+        np.testing.assert_array_equal(value, restored.predict(images)[key])
+
+
+@pytest.mark.parametrize("shared_encoder", [False, True])
+def test_predict_shapes_ranges_and_mode(shared_encoder):
+    module = SelfReplayModule(num_stages=3, keypoints=4, shared_encoder=shared_encoder)
+    frame = np.random.default_rng(0).integers(0, 256, (64, 64, 3), dtype=np.uint8)
+    frame.flags.writeable = False  # rendered frames may be read-only views
+    single = module.predict(frame)
+    assert single["stage_probs"].shape == (1, 3)
+    assert single["action"].shape == (1, 3, 4)
+    assert single["reached_prob"].shape == (1, 3)
+    module.train()
+    batch = module.predict(torch.from_numpy(np.stack([frame] * 5)))
+    assert module.training
+    assert batch["stage_probs"].shape == (5, 3) and batch["action"].shape == (5, 3, 4)
+    assert batch["reached_prob"].shape == (5, 3)
+    np.testing.assert_allclose(batch["stage_probs"].sum(1), 1, rtol=1e-5)
+    assert np.abs(batch["action"]).max() <= 1
+    assert ((batch["reached_prob"] >= 0) & (batch["reached_prob"] <= 1)).all()
+    np.testing.assert_allclose(batch["action"][0], single["action"][0], rtol=1e-5, atol=1e-6)
+    module.eval()
+    module.predict(frame)
+    assert not module.training
+
+
+def test_keypoint_figure():
+    module = SelfReplayModule(num_stages=2, keypoints=6)
+    images = random_batch(2, [0] * 6)["image"].numpy()
+    figure = module.keypoint_figure(images, net=reached_net(1))
+    assert figure.dtype == np.uint8 and figure.shape == (4 * 64 * 4, 3 * 64 * 4, 3)
+    # First panel of a row: the frame upscaled; third panel: the same frame with dots on it.
+    row = figure[:256]
+    np.testing.assert_array_equal(row[:, :256], images[0].repeat(4, 0).repeat(4, 1))
+    assert not np.array_equal(row[:, 512:], row[:, :256])
+    # The reconstruction panel is grey.
+    assert (row[:, 256:512, 0] == row[:, 256:512, 1]).all()
+    assert module.keypoint_figure(images[0]).shape == (256, 768, 3)
+    with pytest.raises(ValueError, match="unknown net"):
+        module.keypoint_figure(images, net="reach_5")

@@ -1,0 +1,109 @@
+"""Random Self-Replay end to end on the smoke budget, crash-safe collection, same seeds."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from srlab.collect import RandomCollector
+from srlab.dataset import TrajectoryStore
+from srlab.operator import ScriptedOperator
+from srlab.seeding import demo_rng
+
+from conftest import run_srlab
+
+PER_EPISODE_KEYS = {"test_config", "eval_seed", "success", "stages_completed", "steps",
+                    "alignments", "end"}
+
+
+def test_smoke_main_job_writes_complete_results(tmp_path):
+    result = run_srlab("budget=smoke", "logger=csv", f"hydra.run.dir={tmp_path}")
+    assert result.returncode == 0, result.stderr[-2000:]
+    r = json.loads((tmp_path / "results.json").read_text())
+    for key in ("task", "method", "collector", "seed", "eval_seed", "episodes", "successes",
+                "success_rate", "wilson_95", "per_episode", "dataset_size_per_stage",
+                "dataset_fingerprint", "robot_time_collecting_s", "wall_time_s"):
+        assert key in r, key
+    assert r["task"] == "cup" and r["collector"] == "random" and r["episodes"] == 2
+    assert set(r["wall_time_s"]) == {"demo", "collect", "train", "eval"}
+    assert set(r["dataset_size_per_stage"]) == {"0", "1"}
+    assert all(n > 0 for n in r["dataset_size_per_stage"].values())
+    assert r["robot_time_collecting_s"] > 0
+    for episode in r["per_episode"]:
+        assert PER_EPISODE_KEYS <= set(episode)
+        for a in episode["alignments"]:
+            assert a["position_error_mm"] >= 0 and a["yaw_error_deg"] >= 0
+    assert (tmp_path / "policy.ckpt").is_file()
+    assert list((tmp_path / "videos").glob("*.gif"))
+    assert list((tmp_path / "figures").glob("keypoints_*.png"))
+    assert "| cup | random |" in result.stdout
+
+
+def test_each_phase_runs_alone_on_the_run_directory(tmp_path):
+    common = ("budget=smoke", "logger=none", f"hydra.run.dir={tmp_path}")
+    missing = run_srlab("phase=train", *common)
+    assert missing.returncode == 2 and "run phase=collect first" in missing.stderr
+    for phase in ("demo", "collect", "train", "eval"):
+        result = run_srlab(f"phase={phase}", *common)
+        assert result.returncode == 0, (phase, result.stderr[-2000:])
+    r = json.loads((tmp_path / "results.json").read_text())
+    assert r["episodes"] == 2 and set(r["wall_time_s"]) == {"demo", "collect", "train", "eval"}
+
+
+def _collect(world, root, seed, per_stage=3, task="cup"):
+    cfg, task_obj, robot = world(f"task={task}", f"seed={seed}")
+    demo = ScriptedOperator(task_obj, robot).demonstrate(
+        task_obj.sample_placement(demo_rng(seed)), seed)
+    store = TrajectoryStore(root)
+    RandomCollector(cfg.collector, cfg.labels, task_obj, robot, demo, store, per_stage, seed).run()
+    return store
+
+
+def test_same_seed_same_dataset_fingerprint(world, tmp_path):
+    a = _collect(world, tmp_path / "a", seed=5)
+    b = _collect(world, tmp_path / "b", seed=5)
+    c = _collect(world, tmp_path / "c", seed=6)
+    assert a.fingerprint() == b.fingerprint()
+    assert a.fingerprint() != c.fingerprint()
+    np.testing.assert_array_equal(a.load().images, b.load().images)
+
+
+def test_collection_really_changes_the_scene_and_records_every_stage(world, tmp_path):
+    store = _collect(world, tmp_path / "d", seed=0, per_stage=2, task="stack")
+    sizes = store.sizes()
+    assert sorted(sizes) == [0, 1, 2, 3]
+    progress, _ = store.load_state()
+    assert [r["progress_after"] for r in progress["replays"]] == [1, 2, 3, 4]
+    frames = store.load()
+    # Returns end at their bottleneck.
+    last = np.flatnonzero(np.diff(frames.trajectories, append=-1))
+    gap = np.linalg.norm(frames.poses[last, :3] - frames.bottlenecks[last, :3], axis=1)
+    assert gap.max() < 0.002
+
+
+def test_sigkill_mid_collection_then_rerun_gives_the_same_dataset(tmp_path):
+    per_stage = 10
+    args = ("budget=smoke", "logger=none", f"budget.trajectories_per_stage={per_stage}")
+    ref_dir, killed_dir = tmp_path / "ref", tmp_path / "killed"
+    for d in (ref_dir, killed_dir):
+        assert run_srlab("phase=demo", *args, f"hydra.run.dir={d}").returncode == 0
+    assert run_srlab("phase=collect", *args, f"hydra.run.dir={ref_dir}").returncode == 0
+
+    cmd = [sys.executable, "-m", "srlab", "phase=collect", *args, f"hydra.run.dir={killed_dir}"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    store = TrajectoryStore(killed_dir / "dataset")
+    deadline = time.time() + 120
+    while len(store.files()) < 6 and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    interrupted = len(store.files())
+    assert 0 < interrupted < 2 * per_stage, "the kill must land mid-collection"
+
+    assert run_srlab("phase=collect", *args, f"hydra.run.dir={killed_dir}").returncode == 0
+    reference = TrajectoryStore(ref_dir / "dataset")
+    assert store.sizes() == reference.sizes()
+    assert store.fingerprint() == reference.fingerprint()
