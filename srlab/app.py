@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import json
 import logging
 import time
 from pathlib import Path
@@ -189,7 +190,5 @@ def run(cfg: Config, run_dir: Path) -> dict:
 
 
 def _previous_wall(run_dir: Path) -> dict:
-    import json
-
     path = run_dir / "results.json"
     return json.loads(path.read_text()).get("wall_time_s", {}) if path.exists() else {}

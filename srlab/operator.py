@@ -44,7 +44,7 @@ class ScriptedOperator:
             # Free-space reach: the operator's path is recorded for the baselines; the method
             # keeps only its end.
             start = len(traj["actions"])
-            robot.move_to(goal, on_step=lambda: record(j, 0, np.full(5, np.nan)))
+            robot.move_to(goal, on_step=lambda j=j: record(j, 0, np.full(5, np.nan)))
             # Reach actions are what the backend executed: the recorded pose differences.
             self._fill_reach_actions(traj, start, robot)
             bottleneck = robot.pose()

@@ -79,7 +79,10 @@ class MujocoGripper:
     def reset(self, placement: Optional[Mapping[str, np.ndarray]] = None,
               gripper_pose: Optional[np.ndarray] = None) -> None:
         """Home keyframe, objects at ``placement`` (name -> world pose), gripper open at start."""
-        mujoco.mj_resetDataKeyframe(self.model, self.data, 0) if self.model.nkey else mujoco.mj_resetData(self.model, self.data)
+        if self.model.nkey:
+            mujoco.mj_resetDataKeyframe(self.model, self.data, 0)
+        else:
+            mujoco.mj_resetData(self.model, self.data)
         for name, pose in (placement or {}).items():
             self.set_body_pose(name, pose)
         pose = np.asarray(self.cfg.start_pose if gripper_pose is None else gripper_pose, float)
@@ -184,11 +187,11 @@ class MujocoGripper:
         action = np.asarray(action, dtype=float)
         if action.shape != (5,) or not np.isfinite(action).all():
             raise ValueError(f"action must be 5 finite numbers, got {action!r}")
-        velocity = gripper_to_world(self.clip_velocity(action[:4]), self.pose()[3])
+        actual = self.pose()
+        velocity = gripper_to_world(self.clip_velocity(action[:4]), actual[3])
         target = self.target + velocity * self.dt
         target[:3] = np.clip(target[:3], self._low, self._high)
         # Anti wind-up: a blocked gripper must not pull its target away and then lunge.
-        actual = self.pose()
         lag = target[:3] - actual[:3]
         max_lag = self.cfg.max_linear_speed * self.dt
         if np.linalg.norm(lag) > max_lag:

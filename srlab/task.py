@@ -9,6 +9,7 @@ motion segments that the operator turns into per-step actions.
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -86,7 +87,7 @@ def segments_to_actions(segments: Sequence[Segment], dt: float, grip: float,
     return np.array(rows, dtype=np.float64)
 
 
-class Task:
+class Task(ABC):
     """Base class of every task. Subclasses set ``objects`` and define ``stages`` and checks.
 
     ``cfg`` is the task's validated :class:`srlab.config.TaskConfig`.
@@ -103,8 +104,9 @@ class Task:
         return TASKS_DIR / self.name / "scene.xml"
 
     @property
+    @abstractmethod
     def stages(self) -> tuple[Stage, ...]:
-        raise NotImplementedError  # noqa: every task defines its stages
+        """The task's stages, in order."""
 
     @property
     def num_stages(self) -> int:
@@ -133,12 +135,12 @@ class Task:
                     return False
         return True
 
+    @abstractmethod
     def progress(self, sim) -> int:
         """How many stages the scene shows as done, judged from simulator state alone.
 
         ``sim`` is the robot backend. A dropped object lowers the count again.
         """
-        raise NotImplementedError  # noqa: every task defines its progress check
 
     def success(self, sim) -> bool:
         """The task's success predicate, from simulator state."""
