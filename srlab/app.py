@@ -138,11 +138,6 @@ def phase_oracle(cfg: Config, task, robot, run_dir: Path) -> dict:
     return {"oracle": {**summary, "per_episode": records}, **summary}
 
 
-def _collection_done(run_dir: Path, task) -> bool:
-    state = TrajectoryStore(run_dir / "dataset").load_state()
-    return state is not None and state[0]["stage"] >= task.num_stages
-
-
 def run(cfg: Config, run_dir: Path) -> dict:
     """Run ``cfg.phase`` in ``run_dir``; returns what was added to ``results.json``."""
     run_dir.mkdir(parents=True, exist_ok=True)
