@@ -61,11 +61,9 @@ class RandomCollector:
         reference object, which would otherwise teach the networks to reach relative to them.
         """
         robot, reference = self.robot, self.demo.references[stage]
-        model = robot.model
-        keep = {reference}
-        for body in (reference, *(o.body for o in self.task.objects)):
-            if body == reference or robot.touching_gripper(body):
-                keep |= {body} | {model.body(int(b)).name for b in robot.contacts(body)}
+        keep = set()
+        for body in {reference} | {o.body for o in self.task.objects if robot.touching_gripper(o.body)}:
+            keep |= {body} | {robot.model.body(int(b)).name for b in robot.contacts(body)}
         return [o.body for o in self.task.objects if o.body not in keep]
 
     def return_to_bottleneck(self, bottleneck: np.ndarray, grip: float,

@@ -27,15 +27,16 @@ def run_episode(task, robot, controller: SelfReplayController, placement, max_st
     robot.reset(placement)
     alignments, end = [], "step_limit"
 
-    def frame() -> None:
+    def frame(wrist: np.ndarray | None = None) -> None:
         if video is not None and robot.steps % VIDEO_EVERY == 0:
-            video.append(side_by_side(robot.render(height=128, width=170),
-                                      upscale(robot.observe(), 128)))
+            wrist = robot.observe() if wrist is None else wrist
+            video.append(side_by_side(robot.render(height=128, width=170), upscale(wrist, 128)))
 
     try:
         while robot.steps < max_steps:
-            frame()
-            decision = controller.decide(robot.observe())
+            wrist = robot.observe()  # one render serves the controller and the video
+            frame(wrist)
+            decision = controller.decide(wrist)
             j = decision.stage
             if not decision.reached:
                 robot.step(np.append(decision.velocity, decision.grip))

@@ -14,10 +14,9 @@ import numpy as np
 from srlab.demo import Demo
 from srlab.geometry import compose
 from srlab.robot import PhysicsError
-from srlab.seeding import generator, eval_rng
+from srlab.seeding import ORACLE_ERROR, eval_rng, generator
 from srlab.task import Task
 
-ORACLE_ERROR_STREAM = 7
 
 
 def oracle_episode(task: Task, robot, demo: Demo, placement, position_error: float = 0.0,
@@ -47,7 +46,7 @@ def run_oracle(task: Task, robot, demo: Demo, episodes: int, eval_seed: int,
     records = []
     for i in range(episodes):
         placement = task.sample_placement(eval_rng(eval_seed, i))
-        rng = generator(eval_seed, ORACLE_ERROR_STREAM, i)
+        rng = generator(eval_seed, ORACLE_ERROR, i)
         record = oracle_episode(task, robot, demo, placement, position_error, yaw_error, rng)
         records.append({"test_config": i, **record})
     return records

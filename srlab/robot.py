@@ -306,10 +306,6 @@ class MujocoGripper:
             classes[np.isin(body, ids)] = g + 1
         return classes
 
-    def body_mask(self, bodies: Iterable[str]) -> np.ndarray:
-        """(H, W) bool: wrist-camera pixels that show any of ``bodies`` (from segmentation)."""
-        return self.body_classes([list(bodies)]) == 1
-
     def render(self, camera: str = "overview", height: int = 240, width: int = 320) -> np.ndarray:
         """(height, width, 3) uint8 image from a scene camera, for pictures and videos."""
         renderer = self._renderer(height, width)

@@ -10,7 +10,7 @@ import random
 
 import numpy as np
 
-DEMO, TEST, COLLECT, TRAIN = 0, 1, 2, 3
+DEMO, TEST, COLLECT, TRAIN, ORACLE_ERROR = 0, 1, 2, 3, 7
 
 
 def generator(*key: int) -> np.random.Generator:
