@@ -29,6 +29,18 @@ eval:
   # Test configurations are drawn from this seed, in a stream disjoint from the demo's.
   seed: 1000
   videos: 2
+  # Test-time perturbations that training never sees (srlab/perturb.py).
+  # Extra objects of shapes and colours no task uses, placed around the task's objects.
+  distractors: 0
+  lighting:
+    # true: the key light from azimuth/elevation (deg), brightness and headlight scaled.
+    moved: false
+    azimuth_deg: 200.0
+    elevation_deg: 35.0
+    brightness: 1.6
+    headlight: 0.6
+  # true: once per episode, right after a stage completes, undo it.
+  disturbance: false
 
 hydra:
   run:

@@ -29,6 +29,7 @@ from srlab.labels import velocity_limits
 from srlab.operator import DemoFailed, ScriptedOperator
 from srlab.oracle import run_oracle
 from srlab.paper import paper_success
+from srlab.perturb import Perturbations
 from srlab.results import summarize, write_results
 from srlab.seeding import demo_rng, seed_everything
 from srlab.train import POLICY_FILE, load_policy, make_logger, train
@@ -101,16 +102,31 @@ def make_controller(cfg: Config, policy, demo: Demo) -> SelfReplayController:
         cfg.network.reached_threshold, agreement or None, cfg.labels.gain_linear)
 
 
+def eval_robot(cfg: Config, task, robot):
+    """The evaluation's robot and perturbations: ``robot`` itself when the eval config has
+    none, else a separate one whose scene holds the distractors (closed by the caller)."""
+    e = cfg.eval
+    if not (e.distractors or e.lighting.moved or e.disturbance):
+        return robot, None
+    robot = make_robot(cfg.robot, task, distractors=Perturbations.shapes_for(e))
+    return robot, Perturbations(e, task, robot)
+
+
 def phase_eval(cfg: Config, task, robot, run_dir: Path, demo: Demo, logger) -> dict:
     if not (run_dir / POLICY_FILE).exists():
         raise MissingInput(f"{run_dir / POLICY_FILE}: no trained networks; run phase=train first")
     policy = load_policy(cfg, run_dir)
     controller = make_controller(cfg, policy, demo)
+    robot, perturbations = eval_robot(cfg, task, robot)
     with tqdm(total=cfg.eval.episodes, desc=f"eval {task.name}", unit="ep",
               dynamic_ncols=True) as bar:
         max_steps = min(cfg.task.max_episode_steps, cfg.budget.max_episode_steps or 10**9)
-        records = evaluate(task, robot, controller, cfg.eval.episodes, cfg.eval.seed,
-                           max_steps, run_dir / "videos", cfg.eval.videos, bar)
+        try:
+            records = evaluate(task, robot, controller, cfg.eval.episodes, cfg.eval.seed,
+                               max_steps, run_dir / "videos", cfg.eval.videos, bar, perturbations)
+        finally:
+            if perturbations is not None:
+                robot.close()
     summary = summarize(records)
     paper = paper_success(cfg.collector.name, task.name)
     if logger is not None:
@@ -118,7 +134,15 @@ def phase_eval(cfg: Config, task, robot, run_dir: Path, demo: Demo, logger) -> d
                             "eval/mean_stages_completed":
                                 sum(r["stages_completed"] for r in records) / len(records)})
     print_table(task.name, cfg.collector.name, summary, paper)
-    return {**summary, "per_episode": records, "paper_success_rate": paper}
+    e = cfg.eval
+    perturbed = {"distractors": e.distractors, "lighting_moved": e.lighting.moved,
+                 "disturbance": e.disturbance}
+    if e.disturbance:
+        disturbed = [r for r in records if r.get("disturbance")]
+        perturbed["disturbed_episodes"] = len(disturbed)
+        perturbed["recovered"] = sum(r["success"] for r in disturbed)
+    return {**summary, "per_episode": records, "paper_success_rate": paper,
+            "perturbations": perturbed}
 
 
 def print_table(task: str, method: str, summary: dict, paper: float | None) -> None:

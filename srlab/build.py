@@ -11,5 +11,8 @@ def make_task(cfg: TaskConfig):
     return get_class(cfg._target_)(cfg)
 
 
-def make_robot(cfg: RobotConfig, task):
+def make_robot(cfg: RobotConfig, task, distractors=()):
+    """``distractors``: :class:`srlab.perturb.DistractorShape` bodies to add (test time)."""
+    if distractors:
+        return get_class(cfg._target_)(cfg, task.scene_xml, distractors=distractors)
     return get_class(cfg._target_)(cfg, task.scene_xml)

@@ -276,17 +276,42 @@ class BudgetConfig:
 
 
 @dataclass
+class LightingConfig:
+    """Test-time lighting. ``moved``: the key light comes from ``azimuth_deg`` (about z, from
+    +x) at ``elevation_deg`` above the table, its diffuse scaled by ``brightness``, the
+    headlight by ``headlight``. Training always uses the scene's own lighting."""
+
+    moved: bool = False
+    azimuth_deg: float = 200.0
+    elevation_deg: float = 35.0
+    brightness: float = 1.6
+    headlight: float = 0.6
+
+    def __post_init__(self) -> None:
+        _require(0 < self.elevation_deg <= 90, "eval.lighting.elevation_deg", "must be in (0, 90]")
+        _require(self.brightness >= 0, "eval.lighting.brightness", "must be >= 0")
+        _require(self.headlight >= 0, "eval.lighting.headlight", "must be >= 0")
+
+
+@dataclass
 class EvalConfig:
-    """Test-time settings: how many configurations, drawn from which seed."""
+    """Test-time settings: how many configurations, drawn from which seed, and perturbations
+    that training never sees (srlab/perturb.py): distractor objects, moved lighting, and a
+    disturbance that undoes one completed stage per episode."""
 
     episodes: int = 20
     seed: int = 1000
     videos: int = 2
+    distractors: int = 0
+    lighting: LightingConfig = field(default_factory=LightingConfig)
+    disturbance: bool = False
 
     def __post_init__(self) -> None:
         _require(self.episodes > 0, "eval.episodes", f"must be > 0, got {self.episodes}")
         _require(self.seed >= 0, "eval.seed", "must be >= 0")
         _require(self.videos >= 0, "eval.videos", "must be >= 0")
+        _require(0 <= self.distractors <= 12, "eval.distractors",
+                 f"must be in [0, 12], got {self.distractors}")
 
 
 @dataclass

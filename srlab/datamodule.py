@@ -1,7 +1,9 @@
 """A Lightning DataModule over the self-collected dataset, with labels derived from poses.
 
 Batches are dicts:
-    image          (B, H, W, 3) uint8 wrist image
+    image          (B, H, W, 3) uint8 wrist image, augmented for training (see shuffle_others)
+    stage_image    (B, H, W, 3) uint8 the same frame never augmented: what the stage classifier
+                   sees, since the other objects are exactly what tells stages apart
     stage          (B,) int64
     action         (B, 4) float32, the reaching label in [-1, 1] (fractions of the limits)
     reached        (B,) float32 in {0, 1}
@@ -66,10 +68,10 @@ class FrameDataset(Dataset):
         return len(self.stage)
 
     def __getitem__(self, i):
-        image = self.images[i]
+        image = original = self.images[i]
         if self.augment_prob and self.rng.random() < self.augment_prob:
             image = torch.from_numpy(shuffle_others(image.numpy(), self.segments[i], self.rng))
-        return {"image": image, "stage": self.stage[i], "action": self.action[i],
+        return {"image": image, "stage_image": original, "stage": self.stage[i], "action": self.action[i],
                 "reached": self.reached[i], "relative_pose": self.relative_pose[i]}
 
 

@@ -13,6 +13,7 @@ import numpy as np
 
 from srlab.controller import SelfReplayController
 from srlab.geometry import compose, pose_error
+from srlab.perturb import Disturbance, Perturbations
 from srlab.pictures import side_by_side, upscale
 from srlab.robot import PhysicsError
 from srlab.seeding import eval_rng
@@ -21,8 +22,10 @@ VIDEO_EVERY = 2  # keep every 2nd control step in the videos
 
 
 def run_episode(task, robot, controller: SelfReplayController, placement, max_steps: int,
-                video: list | None = None) -> dict:
-    """One test episode; appends (overview | wrist) frames to ``video`` if given."""
+                video: list | None = None, disturbance: Disturbance | None = None) -> dict:
+    """One test episode; appends (overview | wrist) frames to ``video`` if given.
+
+    ``disturbance`` (if given) may undo one completed stage right after its replay."""
     demo = controller.demo
     robot.reset(placement)
     alignments, end = [], "step_limit"
@@ -45,27 +48,40 @@ def run_episode(task, robot, controller: SelfReplayController, placement, max_st
             position, yaw = pose_error(robot.pose(), true_bottleneck)
             alignments.append({"stage": j, "step": robot.steps, "position_error_mm": 1000 * position,
                                "yaw_error_deg": math.degrees(yaw)})
+            if disturbance is not None:
+                disturbance.stage_starts(j)
             for action in controller.interaction(j):
                 frame()
                 robot.step(action)
+            if disturbance is not None:
+                disturbance.stage_ended(j)
             if j == demo.num_stages - 1:
                 end = "done"
                 break
     except PhysicsError as err:
         end = f"physics: {err}"
     progress = task.progress(robot) if not end.startswith("physics") else 0
-    return {"success": progress == task.num_stages, "stages_completed": progress,
-            "steps": robot.steps, "end": end, "alignments": alignments}
+    record = {"success": progress == task.num_stages, "stages_completed": progress,
+              "steps": robot.steps, "end": end, "alignments": alignments}
+    if disturbance is not None:
+        record["disturbance"] = disturbance.applied
+    return record
 
 
 def evaluate(task, robot, controller: SelfReplayController, episodes: int, eval_seed: int,
              max_steps: int, video_dir: Path | None = None, videos: int = 0,
-             progress_bar=None) -> list[dict]:
+             progress_bar=None, perturbations: Perturbations | None = None) -> list[dict]:
+    """``perturbations``: the eval config's distractors, lighting and disturbance, if any
+    (their robot must be ``robot``); without them the test configurations are the same."""
     records = []
     for i in range(episodes):
-        placement = task.sample_placement(eval_rng(eval_seed, i))
+        if perturbations is None:
+            placement, disturbance = task.sample_placement(eval_rng(eval_seed, i)), None
+        else:
+            placement = perturbations.placement(i)
+            disturbance = perturbations.disturbance(i, placement)
         video = [] if video_dir is not None and i < videos else None
-        record = run_episode(task, robot, controller, placement, max_steps, video)
+        record = run_episode(task, robot, controller, placement, max_steps, video, disturbance)
         if video:
             video_dir.mkdir(parents=True, exist_ok=True)
             iio.imwrite(video_dir / f"episode_{i:03d}.gif", np.stack(video), duration=100, loop=0)

@@ -38,6 +38,8 @@ class SelfReplayModule(L.LightningModule):
 
     A batch is a dict:
       ``image`` uint8 (B, H, W, 3), as rendered; ``stage`` int64 (B,), in [0, num_stages);
+      ``stage_image`` (optional) uint8 (B, H, W, 3): the stage classifier's input when given
+      (the un-augmented frame; per-network encoders only);
       ``action`` float32 (B, 4), gripper-frame (vx, vy, vz, vyaw) in [-1, 1];
       ``reached`` float32 (B,), 1 where the frame is at its stage's bottleneck;
       ``relative_pose`` float32 (B, 4), gripper pose relative to the bottleneck (not used by
@@ -134,7 +136,13 @@ class SelfReplayModule(L.LightningModule):
             shared_features = encode(SHARED, images, recon_target)
             stage_features = shared_features
         else:
-            stage_features = encode("stage", images, recon_target)
+            # The stage network sees the frame un-augmented: which other objects are where
+            # (cube A on the pad or not) is what distinguishes stages.
+            stage_images = images
+            if "stage_image" in batch:
+                stage_images = self.images_to_input(batch["stage_image"])
+            stage_features = encode("stage", stage_images,
+                                    self.encoder("stage").recon_target(stage_images))
         stage_logits = self.heads["stage"](stage_features)
 
         order = torch.argsort(stage, stable=True)

@@ -37,10 +37,15 @@ class PhysicsError(RuntimeError):
     """The simulation diverged (NaN, bad accelerations, deep penetration)."""
 
 
-def build_model(scene_xml: Path, finger_friction: float = 1.0,
-                physics_timestep: float = 0.002) -> mujoco.MjModel:
-    """Compile a task scene with the gripper attached at the world origin."""
+def build_model(scene_xml: Path, finger_friction: float = 1.0, physics_timestep: float = 0.002,
+                distractors: Sequence = ()) -> mujoco.MjModel:
+    """Compile a task scene with the gripper attached at the world origin, plus the given
+    :class:`srlab.perturb.DistractorShape` bodies (test time only)."""
     spec = mujoco.MjSpec.from_file(str(scene_xml))
+    if distractors:
+        from srlab.perturb import add_distractors
+
+        add_distractors(spec, list(distractors))
     gripper = mujoco.MjSpec.from_file(str(GRIPPER_XML))
     spec.attach(gripper, prefix=PREFIX, frame=spec.worldbody.add_frame())
     model = spec.compile()
@@ -53,9 +58,9 @@ def build_model(scene_xml: Path, finger_friction: float = 1.0,
 class MujocoGripper:
     """The simulated robot and its scene. ``cfg`` is a :class:`srlab.config.RobotConfig`."""
 
-    def __init__(self, cfg: RobotConfig, scene_xml: Path):
+    def __init__(self, cfg: RobotConfig, scene_xml: Path, distractors: Sequence = ()):
         self.cfg = cfg
-        self.model = build_model(scene_xml, cfg.finger_friction, cfg.physics_timestep)
+        self.model = build_model(scene_xml, cfg.finger_friction, cfg.physics_timestep, distractors)
         self.data = mujoco.MjData(self.model)
         self.dt = cfg.control_dt
         self.substeps = cfg.substeps
@@ -209,6 +214,15 @@ class MujocoGripper:
         self.steps += 1
         self._check_physics()
 
+    def open_gripper(self) -> None:
+        """Command the fingers open (they open over the next steps)."""
+        self.closed = False
+        self.data.ctrl[self._finger_act] = self.cfg.finger_open
+
+    def forward(self) -> None:
+        """Recompute poses and contacts after the state was edited (objects moved by hand)."""
+        mujoco.mj_forward(self.model, self.data)
+
     def grip_command(self) -> float:
         return 1.0 if self.closed else 0.0
 
@@ -301,9 +315,11 @@ class MujocoGripper:
         is_geom = seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)
         body = np.where(is_geom, geom_body[np.where(is_geom, seg[..., 0], -1)], -1)
         classes = np.where(body > 0, len(groups) + 1, 0).astype(np.uint8)
+        # A body counts with the placed object it hangs from (a button on its base).
+        root = np.where(body >= 0, self.model.body_rootid[np.maximum(body, 0)], -1)
         for g in reversed(range(len(groups))):
             ids = [self.model.body(b).id for b in groups[g]]
-            classes[np.isin(body, ids)] = g + 1
+            classes[np.isin(root, ids)] = g + 1
         return classes
 
     def render(self, camera: str = "overview", height: int = 240, width: int = 320) -> np.ndarray:

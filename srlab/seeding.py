@@ -10,7 +10,7 @@ import random
 
 import numpy as np
 
-DEMO, TEST, COLLECT, TRAIN, ORACLE_ERROR = 0, 1, 2, 3, 7
+DEMO, TEST, COLLECT, TRAIN, ORACLE_ERROR, DISTRACTORS, DISTURBANCE = 0, 1, 2, 3, 7, 8, 9
 
 
 def generator(*key: int) -> np.random.Generator:

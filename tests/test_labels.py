@@ -4,7 +4,8 @@ import numpy as np
 
 from srlab.config import LabelConfig
 from srlab.controller import SelfReplayController
-from srlab.datamodule import shuffle_others
+from srlab.datamodule import FrameDataset, shuffle_others
+from srlab.dataset import Frames
 from srlab.labels import reach_action, reach_velocity, reached, relative_bottleneck
 
 LIMITS = np.array([0.1, 0.1, 0.1, 0.8])
@@ -44,6 +45,22 @@ def test_shuffle_others_moves_only_the_other_objects():
         np.testing.assert_array_equal(out[30:40, 30:40], 50)  # never painted over
     assert any((out[5:15, 5:15] == 100).all() for out in outs)  # erased
     assert any(((out == 200).all(-1) & (segments == 0)).any() for out in outs)  # pasted elsewhere
+
+
+def test_the_stage_network_sees_frames_unaugmented():
+    n = 6
+    images = np.full((n, 64, 64, 3), 100, np.uint8)
+    images[:, 5:15, 5:15] = 200
+    segments = np.zeros((n, 64, 64), np.uint8)
+    segments[:, 5:15, 5:15] = 1
+    poses = np.zeros((n, 4))
+    frames = Frames(images, segments, poses, poses + [0.01, 0, 0, 0], np.zeros(n, np.int64),
+                    np.arange(n))
+    data = FrameDataset(frames, np.arange(n), LabelConfig(), LIMITS, (0.005, 10), augment_prob=1.0)
+    items = [data[i] for i in range(n)]
+    assert any((item["image"].numpy() != images[0]).any() for item in items)
+    for item in items:
+        np.testing.assert_array_equal(item["stage_image"].numpy(), images[0])
 
 
 class _Policy:
