@@ -1,0 +1,12 @@
+# Pick the keyed peg up, insert it into the matching hole of the block (2 stages).
+defaults:
+  - base_task
+  - _self_
+
+_target_: tasks.insert.task.InsertTask
+name: insert
+keypoints: 8
+# The hole's 3.5 mm clearance tolerates 2 mm and 5 degrees, not 5 mm or 10 degrees
+# (python -m srlab.tolerance task=insert).
+reached_position: 0.002
+reached_yaw_deg: 3.0
