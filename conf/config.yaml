@@ -1,22 +1,24 @@
 # srlab: one YAML-defined Self-Replay experiment.
 #
 # defaults, in order:
-#   task:    which task (conf/task/*.yaml; scenes under tasks/)
-#   robot:   the robot backend (conf/robot/*.yaml)
-#   collector: how the robot collects its own data: random (Self-Replay)
-#   network: the DSAE networks and their training: dsae (per net, the paper) | dsae_shared
-#   budget:  how much robot time and compute to spend: smoke | default | paper
-#   logger:  where metrics go: wandb (offline) | csv | none
-#   experiment: a named set of deltas (conf/experiment/*.yaml), null for none
-#   debug:   a debugging mode, null for none
+#   task:      which task (conf/task/*.yaml; scenes under tasks/)
+#   robot:     the robot backend (conf/robot/*.yaml)
+#   collector: how the robot collects its own data: random | active (Self-Replay)
+#   network:   the DSAE networks and their training: dsae (per net, the paper) | dsae_shared
+#   head:      what the reaching nets output: velocity (the paper) | pose
+#   budget:    how much robot time and compute to spend: smoke | default | paper
+#   logger:    where metrics go: wandb (offline) | csv | none
 defaults:
   - base_config
   - task: cup
   - robot: mujoco_gripper
   - collector: random
   - network: dsae
+  - head: velocity
   - budget: default
   - logger: wandb
+  # Multiruns (-m) run two jobs at a time, one per core of a laptop (n_jobs below).
+  - override hydra/launcher: joblib
   - _self_
 
 # Every random draw of a run derives from this seed, except the test set (eval.seed).
@@ -48,5 +50,12 @@ hydra:
   sweep:
     dir: outputs/multirun/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}
+  launcher:
+    # Parallel jobs of a multirun; each then uses cpu_count / n_jobs torch threads.
+    n_jobs: 2
+  callbacks:
+    # summary.md and summary.csv across the jobs, in the sweep directory.
+    multirun_summary:
+      _target_: callbacks.multirun_summary.MultirunSummary
   job:
     chdir: false

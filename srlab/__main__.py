@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 from omegaconf import DictConfig
 
 from srlab.config import CONF_DIR, ConfigError, group_options, validate
@@ -48,13 +50,24 @@ def check_group_choices(argv: list[str]) -> None:
                 _fail(f"{group}={value}: unknown {group}; valid: {', '.join(options)}")
 
 
+def _share_cores(hydra_cfg) -> None:
+    """Jobs of a parallel multirun split the CPU cores instead of each taking them all."""
+    n_jobs = (hydra_cfg.launcher or {}).get("n_jobs") if hydra_cfg.mode == RunMode.MULTIRUN else None
+    if n_jobs and n_jobs > 1:
+        import torch
+
+        torch.set_num_threads(max(1, (os.cpu_count() or 1) // n_jobs))
+
+
 @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     try:
         typed = validate(cfg)
         from srlab.app import run
 
-        run(typed, Path(HydraConfig.get().runtime.output_dir))
+        hydra_cfg = HydraConfig.get()
+        _share_cores(hydra_cfg)
+        run(typed, Path(hydra_cfg.runtime.output_dir), overrides=list(hydra_cfg.overrides.task))
     except _user_errors() as err:
         _fail(str(err))
 

@@ -74,9 +74,7 @@ def load_demo(task, run_dir: Path) -> Demo:
 
 def phase_collect(cfg: Config, task, robot, run_dir: Path, demo: Demo) -> dict:
     store = TrajectoryStore(run_dir / "dataset")
-    collector = get_class(cfg.collector._target_)(
-        cfg.collector, cfg.labels, task, robot, demo, store,
-        cfg.budget.trajectories_per_stage, cfg.seed)
+    collector = get_class(cfg.collector._target_).from_config(cfg, task, robot, demo, store)
     with tqdm(desc=f"collect {task.name}", unit="traj", dynamic_ncols=True) as bar:
         summary = collector.run(progress_bar=bar)
     frames = sum(s["frames"] for s in summary["sizes"].values())
@@ -162,8 +160,10 @@ def phase_oracle(cfg: Config, task, robot, run_dir: Path) -> dict:
     return {"oracle": {**summary, "per_episode": records}, **summary}
 
 
-def run(cfg: Config, run_dir: Path) -> dict:
-    """Run ``cfg.phase`` in ``run_dir``; returns what was added to ``results.json``."""
+def run(cfg: Config, run_dir: Path, overrides: list[str] | None = None) -> dict:
+    """Run ``cfg.phase`` in ``run_dir``; returns what was added to ``results.json``.
+
+    ``overrides``: the command line's config overrides, kept to group runs in summaries."""
     run_dir.mkdir(parents=True, exist_ok=True)
     seed_everything(cfg.seed)
     task = make_task(cfg.task)
@@ -171,8 +171,8 @@ def run(cfg: Config, run_dir: Path) -> dict:
     method = "oracle" if cfg.phase == "oracle" else f"self_replay_{cfg.collector.name}"
     write_results(run_dir, {
         "task": task.name, "method": method, "collector": cfg.collector.name,
-        "network": cfg.network.name, "seed": cfg.seed, "eval_seed": cfg.eval.seed,
-        "budget": cfg.budget.name, "config": OmegaConf.to_container(OmegaConf.structured(cfg))})
+        "network": cfg.network.name, "head": cfg.head.name, "seed": cfg.seed, "eval_seed": cfg.eval.seed,
+        "budget": cfg.budget.name, "overrides": list(overrides or []), "config": OmegaConf.to_container(OmegaConf.structured(cfg))})
     logger = make_logger(cfg, run_dir) if cfg.phase in ("all", "train", "eval") else None
     phases = ["demo", "collect", "train", "eval"] if cfg.phase == "all" else [cfg.phase]
     out: dict = {}

@@ -35,10 +35,12 @@ class RandomCollector:
         self.limits = velocity_limits(robot.cfg.max_linear_speed, robot.cfg.max_yaw_rate)
 
     # -- start poses ---------------------------------------------------------------------------
-    def sample_start(self, stage: int, index: int) -> np.ndarray:
-        """A start pose (4,) for trajectory ``index`` of ``stage``, from its own stream."""
+    def sample_start(self, stage: int, index: int,
+                     rng: np.random.Generator | None = None) -> np.ndarray:
+        """A start pose (4,) for trajectory ``index`` of ``stage``, from its own stream
+        (or from ``rng`` if given)."""
         cfg = self.cfg
-        rng = generator(self.seed, COLLECT, stage, index)
+        rng = generator(self.seed, COLLECT, stage, index) if rng is None else rng
         bottleneck = self.demo.bottleneck_poses[stage]
         low, high = np.asarray(self.robot.cfg.workspace_low), np.asarray(self.robot.cfg.workspace_high)
         if rng.random() < cfg.near_fraction:
@@ -85,6 +87,31 @@ class RandomCollector:
             robot.step(np.append(velocity, grip))
         return np.array(images, dtype=np.uint8), np.array(poses), np.array(masks, dtype=np.uint8)
 
+    def record_return(self, stage: int, index: int, start: np.ndarray, others: list[str],
+                      meta: dict | None = None) -> None:
+        """Go to ``start`` (not recorded), return to the bottleneck recording, write the file."""
+        bottleneck = self.demo.bottleneck_poses[stage]
+        self.robot.move_to(start)
+        images, poses, masks = self.return_to_bottleneck(
+            bottleneck, float(self.demo.interaction_actions[stage][0][4]), others)
+        self.store.write(stage, index, images, poses, bottleneck, masks, meta)
+
+    def replay_interaction(self, stage: int, state: dict) -> None:
+        """From the bottleneck, replay the demo's interaction: the scene moves to the next stage."""
+        robot = self.robot
+        robot.move_to(self.demo.bottleneck_poses[stage])
+        for action in self.demo.interaction_actions[stage]:
+            robot.step(action)
+        state["replays"].append({"stage": stage, "progress_after": self.task.progress(robot)})
+        log.info("stage %d collected; after replaying its interaction the scene shows %d "
+                 "stage(s) done", stage, state["replays"][-1]["progress_after"])
+
+    @classmethod
+    def from_config(cls, cfg, task, robot, demo, store):
+        """The collector of a run's validated :class:`srlab.config.Config`."""
+        return cls(cfg.collector, cfg.labels, task, robot, demo, store,
+                   cfg.budget.trajectories_per_stage, cfg.seed)
+
     # -- the whole collection ------------------------------------------------------------------
     def run(self, progress_bar=None) -> dict:
         """Collect every stage, resuming from the store's checkpoint. Returns a summary."""
@@ -102,26 +129,19 @@ class RandomCollector:
         if progress_bar is not None:
             progress_bar.reset(total=total)
             progress_bar.update(state["stage"] * self.per_stage + state["index"])
+        frames_budget = self.cfg.frames_per_stage
         while state["stage"] < demo.num_stages:
             j = state["stage"]
-            bottleneck = demo.bottleneck_poses[j]
-            grip = float(demo.interaction_actions[j][0][4])
-            while state["index"] < self.per_stage:
+            others = self.other_objects(j)
+            while (state["index"] < self.per_stage if frames_budget is None
+                   else self.store.sizes().get(j, {"frames": 0})["frames"] < frames_budget):
                 k = state["index"]
-                robot.move_to(self.sample_start(j, k))
-                images, poses, masks = self.return_to_bottleneck(bottleneck, grip,
-                                                                 self.other_objects(j))
-                self.store.write(j, k, images, poses, bottleneck, masks)
+                self.record_return(j, k, self.sample_start(j, k), others)
                 state["index"] = k + 1
                 self.store.save_state(state, robot.get_state())
                 if progress_bar is not None:
                     progress_bar.update(1)
-            robot.move_to(bottleneck)
-            for action in demo.interaction_actions[j]:
-                robot.step(action)
-            state["replays"].append({"stage": j, "progress_after": self.task.progress(robot)})
-            log.info("stage %d collected; after replaying its interaction the scene shows %d "
-                     "stage(s) done", j, state["replays"][-1]["progress_after"])
+            self.replay_interaction(j, state)
             state["stage"], state["index"] = j + 1, 0
             self.store.save_state(state, robot.get_state())
         return {"replays": state["replays"], "robot_time_s": robot.sim_time,

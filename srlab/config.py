@@ -193,6 +193,10 @@ class CollectorConfig:
     max_steps_per_trajectory: int = 200
     stop_position: float = 0.001  # m: a return ends this close to the bottleneck
     stop_yaw_deg: float = 0.3
+    # Recorded frames per stage; null: the random collector makes budget.trajectories_per_stage
+    # returns, the active one collects as many frames as those would hold. Set it to give both
+    # collectors exactly the same data budget.
+    frames_per_stage: Optional[int] = None
 
     def __post_init__(self) -> None:
         _require(len(self.xy_range) == 2 and all(r >= 0 for r in self.xy_range),
@@ -205,6 +209,41 @@ class CollectorConfig:
         _require(0 <= self.near_fraction <= 1, "collector.near_fraction", "must be in [0, 1]")
         _require(self.near_xy >= 0 and self.near_z >= 0 and self.near_yaw_deg >= 0,
                  "collector.near_xy", "near-start ranges must be >= 0")
+        _require(self.frames_per_stage is None or self.frames_per_stage > 0,
+                 "collector.frames_per_stage", "must be > 0 or null")
+
+
+@dataclass
+class ActiveCollectorConfig(CollectorConfig):
+    """Active Self-Replay (srlab/active.py): ``random_cycles`` random returns per stage, then
+    rounds of (train ``epochs_per_round`` epochs, warm-started; a cross-entropy search of
+    ``iterations`` x ``population`` physically visited start poses refitted to the
+    ``elites`` worst; returns from the ``returns_per_round`` worst candidates) until no
+    candidate's error exceeds ``error_threshold`` (delta_err), the stage's frame budget is
+    spent, or ``max_rounds`` rounds ran. The search box is the random collector's far range."""
+
+    random_cycles: int = 40
+    population: int = 12
+    elites: int = 4
+    iterations: int = 2
+    returns_per_round: int = 8
+    error_threshold: float = 0.01
+    epochs_per_round: int = 2
+    max_rounds: int = 30
+    min_std: float = 0.05  # of the box, per dimension
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _require(self.random_cycles >= 1, "collector.random_cycles", "must be >= 1")
+        _require(self.population >= 2, "collector.population", "must be >= 2")
+        _require(1 <= self.elites <= self.population, "collector.elites",
+                 f"must be in [1, collector.population={self.population}]")
+        _require(self.iterations >= 1, "collector.iterations", "must be >= 1")
+        _require(self.returns_per_round >= 1, "collector.returns_per_round", "must be >= 1")
+        _require(self.error_threshold >= 0, "collector.error_threshold", "must be >= 0")
+        _require(self.epochs_per_round >= 1, "collector.epochs_per_round", "must be >= 1")
+        _require(self.max_rounds >= 1, "collector.max_rounds", "must be >= 1")
+        _require(0 < self.min_std <= 1, "collector.min_std", "must be in (0, 1]")
 
 
 @dataclass
@@ -240,6 +279,24 @@ class NetworkConfig:
         _require(0 < self.reached_threshold < 1, "network.reached_threshold", "must be in (0, 1)")
         _require(0 <= self.shuffle_others <= 1, "network.shuffle_others", "must be in [0, 1]")
         _require(self.reached_agreement >= 0, "network.reached_agreement", "must be >= 0")
+
+
+@dataclass
+class HeadConfig:
+    """What the reaching nets output: ``velocity`` (the paper: an action, plus a reached
+    classifier) or ``pose`` (the relative bottleneck pose, divided by ``pose_scale`` (m, m, m,
+    rad) while training; action and reached test derived from it, see srlab/learner.py)."""
+
+    name: str = MISSING
+    pose_scale: List[float] = field(default_factory=lambda: [0.1, 0.1, 0.1, 1.0])
+    reached_sharpness: float = 8.0
+
+    def __post_init__(self) -> None:
+        _require(self.name in ("velocity", "pose"), "head.name",
+                 f"must be 'velocity' or 'pose', got '{self.name}'")
+        _require(len(self.pose_scale) == 4 and all(v > 0 for v in self.pose_scale),
+                 "head.pose_scale", "needs four positive scales")
+        _require(self.reached_sharpness > 0, "head.reached_sharpness", "must be > 0")
 
 
 @dataclass
@@ -325,6 +382,7 @@ class Config:
     budget: Any = MISSING
     collector: Any = MISSING
     network: Any = MISSING
+    head: Any = MISSING
     logger: Any = MISSING
     labels: LabelConfig = field(default_factory=LabelConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
@@ -342,7 +400,9 @@ def register_configs() -> None:
     cs.store(group="robot", name="base_robot", node=RobotConfig)
     cs.store(group="budget", name="base_budget", node=BudgetConfig)
     cs.store(group="collector", name="base_collector", node=CollectorConfig)
+    cs.store(group="collector", name="base_active", node=ActiveCollectorConfig)
     cs.store(group="network", name="base_network", node=NetworkConfig)
+    cs.store(group="head", name="base_head", node=HeadConfig)
     cs.store(group="logger", name="base_logger", node=LoggerConfig)
 
 

@@ -10,6 +10,12 @@ Nets, named as in the paper and used as keys throughout (``net`` arguments, modu
 Each net is a DSAE (keypoints) plus an MLP head. By default every net has its own DSAE, as in the
 paper, so each learns keypoints for its own question; ``shared_encoder=True`` feeds all heads
 from one DSAE. Stage j's reach and reached nets only ever learn from frames of stage j.
+
+``head="pose"`` is the ablation of the paper's velocity and classifier heads: ``reach_{j}``
+regresses the bottleneck's pose relative to the gripper, (dx, dy, dz, dyaw) in the gripper
+frame, and both the reaching action (the proportional law that labels the velocity head) and
+the reached test (inside the task's tolerance) are derived from that estimate; there are no
+``reached_{j}`` nets.
 """
 
 from __future__ import annotations
@@ -57,18 +63,35 @@ class SelfReplayModule(L.LightningModule):
         reached_pos_weight: float = 5.0,
         hidden: tuple = (256, 256),
         image_size: int = 64,
+        head: str = "velocity",
+        pose_scale: tuple = (0.1, 0.1, 0.1, 1.0),
+        gains: tuple = (5.0, 4.0),
+        limits: tuple = (0.1, 0.1, 0.1, 0.8),
+        tolerance: tuple = (0.005, 10.0),
+        reached_sharpness: float = 8.0,
     ):
+        """``head``: "velocity" (the paper) or "pose". For "pose": the regression target is
+        the relative pose divided by ``pose_scale`` (m, m, m, rad); ``gains`` (linear, yaw),
+        ``limits`` (m/s x3, rad/s) and ``tolerance`` (m, deg) turn it into the action and the
+        reached logit, ``reached_sharpness`` * (1 - the larger of the two tolerance ratios)."""
         super().__init__()
         self.save_hyperparameters()
         if num_stages < 1:
             raise ValueError(f"num_stages must be >= 1, got {num_stages}")
+        if head not in ("velocity", "pose"):
+            raise ValueError(f"head must be 'velocity' or 'pose', got {head!r}")
         self.num_stages = num_stages
         self.shared_encoder = shared_encoder
+        self.head = head
         out_dims = {"stage": num_stages}
         for j in range(num_stages):
             out_dims[reach_net(j)] = 4
-            out_dims[reached_net(j)] = 1
+            if head == "velocity":
+                out_dims[reached_net(j)] = 1
         self.nets = tuple(out_dims)
+        self.register_buffer("pose_scale", torch.tensor(pose_scale, dtype=torch.float32),
+                             persistent=False)
+        self.register_buffer("limits", torch.tensor(limits, dtype=torch.float32), persistent=False)
         encoder_names = (SHARED,) if shared_encoder else self.nets
         self.encoders = nn.ModuleDict(
             {name: DSAE(keypoints, image_size=image_size) for name in encoder_names})
@@ -107,6 +130,13 @@ class SelfReplayModule(L.LightningModule):
         else:
             features = {net: self.encoders[net].encode(images).flatten(1) for net in self.nets}
         stages = range(self.num_stages)
+        if self.head == "pose":
+            pose = torch.stack([self.heads[reach_net(j)](features[reach_net(j)]) for j in stages], 1)
+            pose = pose * self.pose_scale
+            return {"stage_logits": self.heads["stage"](features["stage"]),
+                    "action": self.action_from_pose(pose),
+                    "reached_logits": self.reached_logit_from_pose(pose),
+                    "relative_pose": pose}
         return {
             "stage_logits": self.heads["stage"](features["stage"]),
             "action": torch.stack(
@@ -114,6 +144,23 @@ class SelfReplayModule(L.LightningModule):
             "reached_logits": torch.cat(
                 [self.heads[reached_net(j)](features[reached_net(j)]) for j in stages], 1),
         }
+
+    def action_from_pose(self, pose: torch.Tensor) -> torch.Tensor:
+        """(..., 4) relative pose -> the reaching action in [-1, 1]: the same proportional,
+        norm-clipped law as the velocity head's labels (srlab.labels.reach_velocity)."""
+        gain_linear, gain_yaw = self.hparams.gains
+        linear = gain_linear * pose[..., :3]
+        speed = linear.norm(dim=-1, keepdim=True).clamp_min(1e-12)
+        linear = linear * (self.limits[0] / speed).clamp(max=1.0)
+        yaw = (gain_yaw * pose[..., 3:]).clamp(-self.limits[3], self.limits[3])
+        return torch.cat([linear, yaw], -1) / self.limits
+
+    def reached_logit_from_pose(self, pose: torch.Tensor) -> torch.Tensor:
+        """(..., 4) relative pose -> (...) logit, positive inside the task's tolerance."""
+        position, yaw_deg = self.hparams.tolerance
+        ratio = torch.maximum(pose[..., :3].norm(dim=-1) / position,
+                              pose[..., 3].abs() / np.radians(yaw_deg))
+        return self.hparams.reached_sharpness * (1.0 - ratio)
 
     def _run(self, batch: dict) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor]]:
         """Losses of a mixed-stage batch, and the predictions that validation scores.
@@ -163,17 +210,28 @@ class SelfReplayModule(L.LightningModule):
             else:
                 x, target = stage_splits[j]
                 reach_features = encode(reach_net(j), x, target)
-                reached_features = encode(reached_net(j), x, target)
-            actions.append(torch.tanh(self.heads[reach_net(j)](reach_features)))
-            reached_logits.append(self.heads[reached_net(j)](reached_features).squeeze(1))
+                if self.head == "velocity":
+                    reached_features = encode(reached_net(j), x, target)
+            if self.head == "pose":
+                actions.append(self.heads[reach_net(j)](reach_features))
+                reached_logits.append(self.reached_logit_from_pose(actions[-1] * self.pose_scale))
+            else:
+                actions.append(torch.tanh(self.heads[reach_net(j)](reach_features)))
+                reached_logits.append(self.heads[reached_net(j)](reached_features).squeeze(1))
         action, reached = torch.cat(actions), torch.cat(reached_logits)
         action_target, reached_target = batch["action"][order], batch["reached"][order]
+        if self.head == "pose":
+            # The regression target: the relative pose, scaled to about unit range.
+            action_target = batch["relative_pose"][order] / self.pose_scale
+            reached_loss = torch.zeros((), device=action.device)
+        else:
+            reached_loss = F.binary_cross_entropy_with_logits(
+                reached, reached_target, pos_weight=self.reached_pos_weight)
 
         losses = {
             "stage_loss": F.cross_entropy(stage_logits, stage),
             "reach_loss": F.mse_loss(action, action_target),
-            "reached_loss": F.binary_cross_entropy_with_logits(
-                reached, reached_target, pos_weight=self.reached_pos_weight),
+            "reached_loss": reached_loss,
             # Summed, not averaged: each DSAE has its own weights, so each gets its full
             # reconstruction gradient however many DSAEs ran on this batch.
             "recon_loss": torch.stack(recon_losses).sum(),

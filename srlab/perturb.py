@@ -45,10 +45,10 @@ DISTRACTOR_SHAPES = (
     DistractorShape("cylinder", (0.013, 0.035, 0), 0.035, 0.013, 0.06),
 )
 # Colours far from every task's (tests/test_perturb.py checks it): magenta, cyan, yellow,
-# orange, purple, pink.
+# mint, purple, pink.
 DISTRACTOR_COLOURS = (
     (0.85, 0.15, 0.8), (0.1, 0.85, 0.9), (0.95, 0.9, 0.1),
-    (1.0, 0.5, 0.0), (0.45, 0.2, 0.75), (1.0, 0.65, 0.75),
+    (0.55, 1.0, 0.75), (0.45, 0.2, 0.75), (1.0, 0.65, 0.75),
 )
 
 
@@ -118,19 +118,24 @@ def move_lighting(model: mujoco.MjModel, azimuth_deg: float, elevation_deg: floa
 
 
 def free_spot(task, robot, body: str, rng: np.random.Generator, keep_clear: list[tuple],
-              gap: float = 0.02, gripper_clearance: float = 0.08) -> np.ndarray:
-    """A resting pose for ``body`` in the placement area, clear of ``keep_clear`` ((xy, r)
-    pairs) and of the gripper's footprint."""
+              gap: float = 0.02, gripper_clearance: float = 0.05,
+              clear_height: float = 0.10) -> np.ndarray:
+    """A resting pose for ``body`` in the placement area (grown by 5 cm if it is full), clear
+    of ``keep_clear`` ((xy, r) pairs) and, unless the fingertips are above ``clear_height``,
+    of the gripper's footprint."""
     p = task.cfg.placement
     obj = next(o for o in task.objects if o.body == body)
     center, half = np.asarray(p.center, float), np.asarray(p.size, float) / 2
-    gripper_xy = robot.pose()[:2]
+    tcp = robot.pose()
+    mind_gripper = tcp[2] - 0.01 < clear_height
     half_yaw = math.radians(p.yaw_range_deg) / 2
-    for _ in range(p.max_tries):
-        xy = rng.uniform(center - half, center + half)
-        if (np.linalg.norm(xy - gripper_xy) >= obj.radius + gripper_clearance
-                and all(np.linalg.norm(xy - c) >= r + obj.radius + gap for c, r in keep_clear)):
-            return np.array([*xy, obj.rest_z, rng.uniform(-half_yaw, half_yaw)])
+    for grow in (0.0, 0.05):
+        for _ in range(p.max_tries):
+            xy = rng.uniform(center - half - grow, center + half + grow)
+            if mind_gripper and np.linalg.norm(xy - tcp[:2]) < obj.radius + gripper_clearance:
+                continue
+            if all(np.linalg.norm(xy - c) >= r + obj.radius + gap for c, r in keep_clear):
+                return np.array([*xy, obj.rest_z, rng.uniform(-half_yaw, half_yaw)])
     raise RuntimeError(f"eval.disturbance: no free spot to put '{body}'")
 
 

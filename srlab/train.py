@@ -11,7 +11,6 @@ import time
 from pathlib import Path
 
 import lightning as L
-import torch
 from hydra.utils import get_class
 from lightning.pytorch.callbacks import ModelCheckpoint
 
@@ -38,18 +37,28 @@ def network_class(cfg: Config):
     return get_class(cfg.network._target_)
 
 
-def build_module(cfg: Config, num_stages: int):
-    net = cfg.network
-    return network_class(cfg)(
-        num_stages=num_stages, keypoints=cfg.task.keypoints, shared_encoder=net.shared_encoder,
-        lr=net.lr, weight_decay=net.weight_decay, recon_weight=net.recon_weight,
+def module_kwargs(cfg: Config) -> dict:
+    """The Lightning module's arguments from a run's config, except ``num_stages``."""
+    net, head = cfg.network, cfg.head
+    return dict(
+        keypoints=cfg.task.keypoints, shared_encoder=net.shared_encoder, lr=net.lr,
+        weight_decay=net.weight_decay, recon_weight=net.recon_weight,
         reached_pos_weight=net.reached_pos_weight, hidden=tuple(net.hidden),
-        image_size=cfg.robot.image_size)
+        image_size=cfg.robot.image_size, head=head.name,
+        pose_scale=tuple(float(v) for v in head.pose_scale),
+        gains=(float(cfg.labels.gain_linear), float(cfg.labels.gain_yaw)),
+        limits=tuple(float(v) for v in velocity_limits(cfg.robot.max_linear_speed,
+                                                       cfg.robot.max_yaw_rate)),
+        tolerance=(float(cfg.task.reached_position), float(cfg.task.reached_yaw_deg)),
+        reached_sharpness=float(head.reached_sharpness))
+
+
+def build_module(cfg: Config, num_stages: int):
+    return network_class(cfg)(num_stages=num_stages, **module_kwargs(cfg))
 
 
 def train(cfg: Config, run_dir: Path, num_stages: int, logger=None) -> dict:
     """Fit the networks on ``run_dir/dataset``; returns training facts for results.json."""
-    torch.set_num_threads(max(1, torch.get_num_threads()))
     L.seed_everything(cfg.seed, workers=True, verbose=False)
     datamodule = SelfReplayDataModule(
         run_dir / "dataset", cfg.labels,

@@ -82,7 +82,7 @@ def _do_stage(robot, task, demo, j, disturbance):
     return disturbance.stage_ended(j)
 
 
-@pytest.mark.parametrize("task_name", ["cup", "stack"])
+@pytest.mark.parametrize("task_name", ["cup", "stack", "push", "hammer"])
 def test_disturbance_undoes_a_completed_stage_once(world, task_name):
     cfg, task, robot = world(f"task={task_name}")
     demo = ScriptedOperator(task, robot).demonstrate(task.sample_placement(demo_rng(0)))

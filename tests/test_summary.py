@@ -26,4 +26,20 @@ def test_summary_over_seeds(tmp_path):
     assert cup["wilson_95"][0] < 0.9 < cup["wilson_95"][1]
     assert cup["paper"] == pytest.approx(0.83)
     table = markdown(rows)
-    assert "| cup | random | dsae | default | 0, 1, 2 | 1.00, 0.80, 0.90 | 0.90 |" in table
+    assert ("| cup | random | dsae | velocity | default | - | 0, 1, 2 | 1.00, 0.80, 0.90 | 0.90 |"
+            in table)
+
+
+def test_summary_groups_by_the_other_overrides(tmp_path):
+    dirs = []
+    for value, k in (("0", 10), ("0.8", 18)):
+        for seed in (0, 1):
+            path = _run(tmp_path / f"s{value}_{seed}", "cup", seed, k)
+            r = json.loads((path / "results.json").read_text())
+            r["overrides"] = [f"network.shuffle_others={value}", f"seed={seed}", "task=cup"]
+            (path / "results.json").write_text(json.dumps(r))
+            dirs.append(path)
+    rows = summary_rows(load_runs(dirs))
+    assert [r["overrides"] for r in rows] == ["network.shuffle_others=0", "network.shuffle_others=0.8"]
+    assert [r["seeds"] for r in rows] == [[0, 1], [0, 1]]
+    assert [r["mean"] for r in rows] == [0.5, 0.9]

@@ -1,0 +1,17 @@
+# Active Self-Replay (srlab/active.py): random returns first, then rounds of training and a
+# cross-entropy search for the start poses where the networks err most, every candidate
+# visited by the robot and recorded, until no error exceeds error_threshold (delta_err) or
+# the frame budget (by default what collector=random collects) is spent.
+defaults:
+  - base_active
+  - _self_
+
+_target_: srlab.active.ActiveCollector
+name: active
+random_cycles: 40
+population: 12
+elites: 4
+iterations: 2
+returns_per_round: 8
+error_threshold: 0.01
+epochs_per_round: 2

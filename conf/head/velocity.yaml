@@ -1,0 +1,6 @@
+# The paper's heads: pi_j outputs the reaching velocity, r_j classifies "bottleneck reached".
+defaults:
+  - base_head
+  - _self_
+
+name: velocity
