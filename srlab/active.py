@@ -221,7 +221,10 @@ class ActiveCollector(RandomCollector):
         else:
             state, sim = resumed
             robot.set_state(sim)
-            if state.get("active") and state["active"].get("trained"):
+            active = state.get("active")
+            # The file holds the last trained round's networks: this round's if it trained,
+            # else the previous round's, which this round warm-starts from.
+            if active and (active["trained"] or active["round"] > 0):
                 self._load_model(state["stage"])
         if progress_bar is not None:
             progress_bar.reset(total=demo.num_stages)

@@ -7,6 +7,7 @@ import sys
 import time
 
 import numpy as np
+import pytest
 
 from srlab.collect import RandomCollector
 from srlab.dataset import TrajectoryStore
@@ -84,9 +85,14 @@ def test_collection_really_changes_the_scene_and_records_every_stage(world, tmp_
     assert gap.max() < 0.002
 
 
-def test_sigkill_mid_collection_then_rerun_gives_the_same_dataset(tmp_path):
+ACTIVE = ("collector=active", "collector.random_cycles=3", "collector.population=4",
+          "collector.elites=2", "collector.iterations=2", "collector.returns_per_round=2")
+
+
+@pytest.mark.parametrize("collector", [(), ACTIVE], ids=["random", "active"])
+def test_sigkill_mid_collection_then_rerun_gives_the_same_dataset(tmp_path, collector):
     per_stage = 10
-    args = ("budget=smoke", "logger=none", f"budget.trajectories_per_stage={per_stage}")
+    args = ("budget=smoke", "logger=none", f"budget.trajectories_per_stage={per_stage}", *collector)
     ref_dir, killed_dir = tmp_path / "ref", tmp_path / "killed"
     for d in (ref_dir, killed_dir):
         assert run_srlab("phase=demo", *args, f"hydra.run.dir={d}").returncode == 0
