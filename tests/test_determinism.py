@@ -3,32 +3,40 @@
 import numpy as np
 import pytest
 
+from srlab.config import group_options
 from srlab.demo import Demo, DemoFileError, file_sha256
 from srlab.operator import ScriptedOperator
 from srlab.seeding import demo_rng, eval_rng
 
 
-def _demo_file(world, path, seed):
-    cfg, task, robot = world("task=cup", f"seed={seed}")
+TASKS = group_options("task")
+
+
+def _demo_file(world, path, seed, task_name="cup"):
+    cfg, task, robot = world(f"task={task_name}", f"seed={seed}")
     demo = ScriptedOperator(task, robot).demonstrate(task.sample_placement(demo_rng(seed)), seed)
     demo.save(path)
     return demo, robot
 
 
-def test_same_seed_same_demo_bytes_state_and_images(world, tmp_path):
-    a, robot_a = _demo_file(world, tmp_path / "a.npz", 3)
-    b, robot_b = _demo_file(world, tmp_path / "b.npz", 3)
+@pytest.mark.parametrize("task_name", TASKS)
+def test_same_seed_same_demo_bytes_state_and_images(world, tmp_path, task_name):
+    a, robot_a = _demo_file(world, tmp_path / "a.npz", 3, task_name)
+    b, robot_b = _demo_file(world, tmp_path / "b.npz", 3, task_name)
+    assert a.success
     assert file_sha256(tmp_path / "a.npz") == file_sha256(tmp_path / "b.npz")
     np.testing.assert_array_equal(a.trajectory["images"], b.trajectory["images"])
     np.testing.assert_array_equal(robot_a.data.qpos, robot_b.data.qpos)
     np.testing.assert_array_equal(robot_a.data.qvel, robot_b.data.qvel)
 
 
-def test_another_seed_gives_another_placement(world):
-    _, task, _ = world("task=stack")
+@pytest.mark.parametrize("task_name", TASKS)
+def test_another_seed_gives_another_placement(world, task_name):
+    _, task, _ = world(f"task={task_name}")
     first = task.sample_placement(demo_rng(0))
     second = task.sample_placement(demo_rng(1))
-    assert not np.allclose(first["cube_a"], second["cube_a"])
+    for obj in task.objects:
+        assert not np.allclose(first[obj.body], second[obj.body])
 
 
 def test_test_configurations_never_repeat_the_demo_configuration(world):
@@ -39,8 +47,9 @@ def test_test_configurations_never_repeat_the_demo_configuration(world):
         assert not np.allclose(demo["cup"], test["cup"])
 
 
-def test_placements_stay_in_the_area_and_apart(world):
-    cfg, task, _ = world("task=stack")
+@pytest.mark.parametrize("task_name", TASKS)
+def test_placements_stay_in_the_area_and_apart(world, task_name):
+    cfg, task, _ = world(f"task={task_name}")
     half = np.array(cfg.task.placement.size) / 2
     half_yaw = np.radians(cfg.task.placement.yaw_range_deg) / 2
     for i in range(50):
