@@ -267,7 +267,7 @@ class ActiveCollector(RandomCollector):
         active = state["active"]
         low, high = self.box(j)
         # 2. Rounds of training, search and returns.
-        while True:
+        while not active.get("converged"):
             if self._stage_frames(j) >= active["budget_frames"] or active["round"] >= cfg.max_rounds:
                 break
             if not active["trained"]:
@@ -321,12 +321,11 @@ class ActiveCollector(RandomCollector):
             converged = worst <= cfg.error_threshold
             state["active"] = active = {**active, "round": active["round"] + 1, "trained": False,
                                         "iteration": 0, "cem": None, "candidates": [],
-                                        "returns": None}
+                                        "returns": None, "converged": converged}
             self._save(state)
             if converged:
                 log.info("active stage %d: no start pose above error_threshold %.4f; done",
                          j, cfg.error_threshold)
-                break
 
     def _visit(self, j: int, state: dict, poses: list[np.ndarray], others,
                max_frames: int) -> tuple[np.ndarray, np.ndarray]:
