@@ -1,0 +1,58 @@
+"""The keyboard recorder: key presses drive the robot and make a demo the pipeline can use."""
+
+import numpy as np
+
+from srlab.demo import Demo
+from srlab.geometry import compose, world_to_gripper, wrap_angle
+from srlab.oracle import run_oracle
+from srlab.seeding import demo_rng
+from srlab.teleop import Teleop
+
+
+def _drive_to(teleop, goal, tolerance=0.0015):
+    """Press keys as a person watching the scene would, until the TCP is at ``goal``."""
+    robot = teleop.robot
+    for _ in range(600):
+        delta = goal - robot.pose()
+        delta[3] = wrap_angle(delta[3])
+        local = world_to_gripper(delta, robot.pose()[3])
+        if np.abs(local[:3]).max() < tolerance and abs(local[3]) < np.radians(1):
+            return
+        teleop.speed = 2 if np.abs(local[:3]).max() > 0.01 else 0
+        axis = int(np.argmax(np.abs(local[:3]) / tolerance)) if np.abs(local[:3]).max() >= tolerance else 3
+        keys = {0: "ws", 1: "ad", 2: "rf", 3: "qe"}[axis]
+        teleop.press(keys[0] if local[axis] > 0 else keys[1])
+    raise AssertionError("did not get there")
+
+
+def _press(teleop, key, n):
+    for _ in range(n):
+        teleop.press(key)
+
+
+def test_keyboard_demo_of_cup_is_a_working_demo(world, tmp_path):
+    cfg, task, robot = world("task=cup")
+    teleop = Teleop(task, robot, task.sample_placement(demo_rng(0)))
+    for j, stage in enumerate(task.stages):
+        _drive_to(teleop, compose(robot.body_pose(stage.reference), stage.bottleneck_offset))
+        teleop.press("b")
+        teleop.speed = 2  # 2.5 mm per step
+        if j == 0:
+            _press(teleop, "f", 30)
+            teleop.press(" ")
+            _press(teleop, ".", 12)
+            _press(teleop, "r", 40)
+        else:
+            _press(teleop, "f", 11)
+            teleop.press(" ")
+            _press(teleop, ".", 10)
+            _press(teleop, "r", 30)
+        teleop.press("n")
+    assert teleop.done and task.progress(robot) == 2
+    demo = teleop.demo()
+    assert demo.success and demo.num_stages == 2
+    demo.save(tmp_path / "demo.npz")
+    loaded = Demo.load(tmp_path / "demo.npz", task="cup", num_stages=2)
+    assert loaded.trajectory["phases"].tolist().count(1) == sum(len(a) for a in loaded.interaction_actions)
+    records = run_oracle(task, robot, loaded, episodes=4, eval_seed=cfg.eval.seed)
+    assert sum(r["success"] for r in records) >= 3
