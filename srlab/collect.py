@@ -45,10 +45,12 @@ class RandomCollector:
         low, high = np.asarray(self.robot.cfg.workspace_low), np.asarray(self.robot.cfg.workspace_high)
         if rng.random() < cfg.near_fraction:
             xy_range, z_top, yaw_range = np.full(2, cfg.near_xy), bottleneck[2] + cfg.near_z, cfg.near_yaw_deg
+            z_bottom = bottleneck[2] - cfg.near_z_below
         else:
             xy_range, z_top, yaw_range = np.asarray(cfg.xy_range), cfg.z_max, cfg.yaw_range_deg
+            z_bottom = bottleneck[2]
         xy = bottleneck[:2] + rng.uniform(-1, 1, 2) * xy_range
-        z = rng.uniform(bottleneck[2], max(bottleneck[2], z_top))
+        z = rng.uniform(z_bottom, max(bottleneck[2], z_top))
         yaw = bottleneck[3] + rng.uniform(-0.5, 0.5) * math.radians(yaw_range)
         pose = np.array([*xy, z, wrap_angle(yaw)])
         pose[:3] = np.clip(pose[:3], low, high)

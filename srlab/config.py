@@ -189,6 +189,10 @@ class CollectorConfig:
     near_fraction: float = 0.4
     near_xy: float = 0.04  # m, half extent
     near_z: float = 0.04  # m above the bottleneck
+    # m below the bottleneck that near starts may also reach (0: never below it, as in the
+    # paper, which keeps the robot above the objects): returns from below teach the reaching
+    # nets to climb back after an overshoot.
+    near_z_below: float = 0.0
     near_yaw_deg: float = 40.0  # full range
     max_steps_per_trajectory: int = 200
     stop_position: float = 0.001  # m: a return ends this close to the bottleneck
@@ -209,6 +213,7 @@ class CollectorConfig:
         _require(0 <= self.near_fraction <= 1, "collector.near_fraction", "must be in [0, 1]")
         _require(self.near_xy >= 0 and self.near_z >= 0 and self.near_yaw_deg >= 0,
                  "collector.near_xy", "near-start ranges must be >= 0")
+        _require(0 <= self.near_z_below <= 0.03, "collector.near_z_below", "must be in [0, 0.03] m")
         _require(self.frames_per_stage is None or self.frames_per_stage > 0,
                  "collector.frames_per_stage", "must be > 0 or null")
 
