@@ -246,7 +246,7 @@ class ActiveCollector(RandomCollector):
         self.store.save_state(state, self.robot.get_state())
 
     def _stage_frames(self, stage: int) -> int:
-        return self.store.sizes().get(stage, {"frames": 0})["frames"]
+        return self.store.frames(stage)
 
     def _collect_stage(self, j: int, state: dict) -> None:
         cfg = self.cfg

@@ -136,7 +136,7 @@ class RandomCollector:
             j = state["stage"]
             others = self.other_objects(j)
             while (state["index"] < self.per_stage if frames_budget is None
-                   else self.store.sizes().get(j, {"frames": 0})["frames"] < frames_budget):
+                   else self.store.frames(j) < frames_budget):
                 k = state["index"]
                 self.record_return(j, k, self.sample_start(j, k), others)
                 state["index"] = k + 1

@@ -55,6 +55,7 @@ class Frames:
 class TrajectoryStore:
     def __init__(self, root: Path):
         self.root = Path(root)
+        self._frames: dict[int, int] | None = None  # per stage, read once, then kept up to date
 
     def path(self, stage: int, index: int) -> Path:
         return self.root / f"stage_{stage}" / f"traj_{index:05d}.npz"
@@ -67,6 +68,14 @@ class TrajectoryStore:
                          "segments": segments},
                   {"stage": stage, "index": index, "frames": len(poses), **(meta or {})},
                   compress=True)
+        if self._frames is not None:
+            self._frames[stage] = self._frames.get(stage, 0) + len(poses)
+
+    def frames(self, stage: int) -> int:
+        """Frames on disk for ``stage``: the files' meta read once, then counted as written."""
+        if self._frames is None:
+            self._frames = {j: s["frames"] for j, s in self.sizes().items()}
+        return self._frames.get(stage, 0)
 
     def files(self) -> list[tuple[int, int, Path]]:
         """(stage, index, path) of every trajectory, sorted."""
