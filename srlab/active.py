@@ -5,9 +5,11 @@ Per stage j, after ``random_cycles`` Random Self-Replay returns (at most half of
 
 1. train stage j's reaching and reached networks on the stage's data so far, warm-started from
    the previous round (a one-stage :class:`srlab.learner.SelfReplayModule`);
-2. search start poses that maximise the networks' error with a cross-entropy method: every
-   candidate is physically visited by the robot, its error measured on the image it sees there
-   against the label its pose gives, and every frame on the way is recorded as data too;
+2. search start poses that maximise the networks' error with a cross-entropy method over
+   distance (log scale, millimetres to decimetres), direction and yaw offset from the
+   bottleneck: every candidate is physically visited by the robot, its error measured on the
+   image it sees there against the label its pose gives (:meth:`ActiveCollector.errors`), and
+   every frame on the way is recorded as data too;
 3. return to the bottleneck from the ``returns_per_round`` worst candidates, recorded as
    ordinary Self-Replay trajectories;
 
@@ -26,7 +28,6 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 import torch
@@ -57,13 +58,10 @@ class CrossEntropySearch:
     min_std: float = 0.05
     mean: np.ndarray | None = None
     std: np.ndarray | None = None
-    initial: Callable[[np.random.Generator, int], np.ndarray] | None = None
 
     def ask(self, rng: np.random.Generator) -> np.ndarray:
-        """The next population (population, dim); the first from ``initial`` if given."""
+        """The next population (population, dim)."""
         if self.mean is None:
-            if self.initial is not None:
-                return np.clip(self.initial(rng, self.population), self.low, self.high)
             return rng.uniform(self.low, self.high, size=(self.population, len(self.low)))
         points = rng.normal(self.mean, self.std, size=(self.population, len(self.low)))
         return np.clip(points, self.low, self.high)
@@ -130,27 +128,38 @@ class ActiveCollector(RandomCollector):
         small budgets still leave room for active rounds."""
         return max(1, min(self.cfg.random_cycles, self.per_stage // 2))
 
-    # -- the search space: start poses as offsets from the bottleneck ---------------------------
+    # -- the search space: start poses around the bottleneck, on a log scale of distance -------
     def box(self, stage: int) -> tuple[np.ndarray, np.ndarray]:
-        """(low, high) of (dx, dy, dz, dyaw) offsets from the bottleneck that are searched."""
-        cfg = self.cfg
-        bottleneck = self.demo.bottleneck_poses[stage]
-        half_yaw = math.radians(cfg.yaw_range_deg) / 2
+        """(low, high) of the search parameters u = (log-distance fraction, azimuth, elevation,
+        signed log-yaw fraction); see :meth:`offset`."""
+        return np.array([0.0, -math.pi, 0.0, -1.0]), np.array([1.0, math.pi, math.pi / 2, 1.0])
+
+    def offset(self, stage: int, u: np.ndarray) -> np.ndarray:
+        """(dx, dy, dz, dyaw) from the bottleneck for search parameters ``u`` (4,).
+
+        The distance runs log-uniformly from ``search_min_distance`` to the far range, and the
+        yaw offset likewise from ``search_min_yaw_deg`` to half ``yaw_range_deg`` (either
+        sign), so that the millimetres next to the bottleneck, where the alignment is decided,
+        get as much of the search as the decimetres around it. The direction is an azimuth and
+        an elevation above the bottleneck (starts stay above it, as in the random collector);
+        the result is clipped to the random collector's far box."""
+        cfg, bottleneck = self.cfg, self.demo.bottleneck_poses[stage]
         xy = np.asarray(cfg.xy_range, float)
-        dz = max(0.0, cfg.z_max - bottleneck[2])
-        return np.array([-xy[0], -xy[1], 0.0, -half_yaw]), np.array([xy[0], xy[1], dz, half_yaw])
+        top = max(0.0, cfg.z_max - bottleneck[2])
+        far = math.hypot(*xy, top)
+        near = min(cfg.search_min_distance, far)
+        r = near * (far / near) ** u[0]
+        direction = np.array([math.cos(u[2]) * math.cos(u[1]), math.cos(u[2]) * math.sin(u[1]),
+                              math.sin(u[2])])
+        position = np.clip(r * direction, [-xy[0], -xy[1], 0.0], [xy[0], xy[1], top])
+        wide = math.radians(cfg.yaw_range_deg) / 2
+        narrow = min(math.radians(cfg.search_min_yaw_deg), wide)
+        yaw = math.copysign(narrow * (wide / narrow) ** abs(u[3]), u[3]) if wide > 0 else 0.0
+        return np.array([*position, yaw])
 
-    def random_offsets(self, stage: int, rng: np.random.Generator, n: int) -> np.ndarray:
-        """(n, 4) offsets drawn as the random collector draws its start poses (near and far)."""
-        bottleneck = self.demo.bottleneck_poses[stage]
-        starts = np.array([self.sample_start(stage, 0, rng) for _ in range(n)])
-        offsets = starts - bottleneck
-        offsets[:, 3] = wrap_angle(offsets[:, 3])
-        return offsets
-
-    def to_pose(self, stage: int, offset: np.ndarray) -> np.ndarray:
-        bottleneck = self.demo.bottleneck_poses[stage]
-        pose = bottleneck + offset
+    def to_pose(self, stage: int, u: np.ndarray) -> np.ndarray:
+        """The start pose (4,) for search parameters ``u``, inside the workspace."""
+        pose = self.demo.bottleneck_poses[stage] + self.offset(stage, np.asarray(u, float))
         pose[3] = wrap_angle(pose[3])
         low, high = np.asarray(self.robot.cfg.workspace_low), np.asarray(self.robot.cfg.workspace_high)
         pose[:3] = np.clip(pose[:3], low, high)
@@ -201,14 +210,33 @@ class ActiveCollector(RandomCollector):
                                "it away to retrain this round") from None
 
     def errors(self, images: np.ndarray, poses: np.ndarray, stage: int) -> np.ndarray:
-        """(N,) the networks' error on frames: squared reach error (mean over the 4 normalised
-        components) plus the reached classifier's squared error."""
+        """(N,) the networks' error on frames, by ``collector.error_metric``:
+
+        ``relative`` (default): the bottleneck error the reaching output implies (the action
+        error times speed limit / gain: metres and radians of a proportional command) over
+        how far the bottleneck is, at least the task's reached tolerance, squared and summed
+        over position and yaw; plus the reached classifier's squared error. An error of a few
+        mm matters next to the bottleneck, where it decides the interaction, and not 20 cm
+        away, so the search goes where the alignment is decided.
+        ``absolute``: the mean squared error of the normalised action plus the reached
+        classifier's squared error, the same wherever the pose is.
+        """
         rel = relative_bottleneck(poses, np.repeat(self.demo.bottleneck_poses[stage][None],
                                                    len(poses), axis=0))
         out = self.model.predict(images)
-        action_error = ((out["action"][:, 0] - reach_action(rel, self.labels, self.limits)) ** 2).mean(1)
+        action = out["action"][:, 0]
+        label = reach_action(rel, self.labels, self.limits)
         reached_error = (out["reached_prob"][:, 0] - reached(rel, *self.tolerance)) ** 2
-        return action_error + reached_error
+        if self.cfg.error_metric == "absolute":
+            return ((action - label) ** 2).mean(1) + reached_error
+        position, yaw_deg = self.tolerance
+        to_position = self.limits[0] / self.labels.gain_linear
+        to_yaw = self.limits[3] / self.labels.gain_yaw
+        position_error = np.linalg.norm(action[:, :3] - label[:, :3], axis=1) * to_position
+        yaw_error = np.abs(action[:, 3] - label[:, 3]) * to_yaw
+        distance = np.maximum(np.linalg.norm(rel[:, :3], axis=1), position)
+        turn = np.maximum(np.abs(rel[:, 3]), math.radians(yaw_deg))
+        return (position_error / distance) ** 2 + (yaw_error / turn) ** 2 + reached_error
 
     # -- the whole collection ---------------------------------------------------------------------
     def run(self, progress_bar=None) -> dict:
@@ -274,8 +302,7 @@ class ActiveCollector(RandomCollector):
                 fit = self.train_round(j, active["round"])
                 active.update(trained=True, fit=fit)
                 self._save(state)
-            search = CrossEntropySearch(low, high, cfg.population, cfg.elites, cfg.min_std,
-                                        initial=lambda rng, n, j=j: self.random_offsets(j, rng, n))
+            search = CrossEntropySearch(low, high, cfg.population, cfg.elites, cfg.min_std)
             if active["cem"] is not None:
                 search.restore(active["cem"])
             while active["iteration"] < cfg.iterations and active["returns"] is None:

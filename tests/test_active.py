@@ -91,3 +91,22 @@ def test_multirun_writes_one_summary_table(tmp_path):
     assert "| cup | active |" in table and "| cup | random |" in table
     rows = (tmp_path / "summary.csv").read_text().splitlines()
     assert len(rows) == 3 and rows[1].split(",")[6] in ("0 1", '"0 1"')
+
+
+def test_search_space_reaches_from_millimetres_to_the_far_range(world, tmp_path):
+    cfg = typed_config("task=cup", "collector=active")
+    _, task, robot = world("task=cup")
+    demo = ScriptedOperator(task, robot).demonstrate(task.sample_placement(demo_rng(0)))
+    collector = ActiveCollector.from_config(cfg, task, robot, demo, TrajectoryStore(tmp_path))
+    low, high = collector.box(0)
+    u = np.random.default_rng(0).uniform(low, high, size=(2000, 4))
+    offsets = np.array([collector.offset(0, x) for x in u])
+    distance = np.linalg.norm(offsets[:, :3], axis=1)
+    # Log-uniform distance: a fair share within a centimetre, and the far range reached.
+    assert 0.15 < (distance < 0.01).mean() < 0.5
+    assert (distance > 0.1).mean() > 0.15
+    assert (offsets[:, 2] >= 0).all() and (np.abs(offsets[:, :2]) <= np.array(cfg.collector.xy_range) + 1e-9).all()
+    yaw = np.degrees(np.abs(offsets[:, 3]))
+    assert (yaw < 3).mean() > 0.2 and yaw.max() <= cfg.collector.yaw_range_deg / 2 + 1e-9
+    np.testing.assert_allclose(collector.offset(0, np.array([0.0, 0.3, np.pi / 2, 0.0]))[:3],
+                               [0, 0, cfg.collector.search_min_distance], atol=1e-4)
