@@ -7,7 +7,7 @@ Per stage j, after ``random_cycles`` Random Self-Replay returns (at most half of
    the previous round (a one-stage :class:`srlab.learner.SelfReplayModule`);
 2. search start poses that maximise the networks' error with a cross-entropy method over
    distance (log scale, millimetres to decimetres), direction and yaw offset from the
-   bottleneck: every candidate is physically visited by the robot, its error measured on the
+   bottleneck (:meth:`ActiveCollector.offset`): every candidate is physically visited by the robot, its error measured on the
    image it sees there against the label its pose gives (:meth:`ActiveCollector.errors`), and
    every frame on the way is recorded as data too;
 3. return to the bottleneck from the ``returns_per_round`` worst candidates, recorded as
@@ -131,18 +131,20 @@ class ActiveCollector(RandomCollector):
     # -- the search space: start poses around the bottleneck, on a log scale of distance -------
     def box(self, stage: int) -> tuple[np.ndarray, np.ndarray]:
         """(low, high) of the search parameters u = (log-distance fraction, azimuth, elevation,
-        signed log-yaw fraction); see :meth:`offset`."""
+        yaw fraction); see :meth:`offset`."""
         return np.array([0.0, -math.pi, 0.0, -1.0]), np.array([1.0, math.pi, math.pi / 2, 1.0])
 
     def offset(self, stage: int, u: np.ndarray) -> np.ndarray:
         """(dx, dy, dz, dyaw) from the bottleneck for search parameters ``u`` (4,).
 
-        The distance runs log-uniformly from ``search_min_distance`` to the far range, and the
-        yaw offset likewise from ``search_min_yaw_deg`` to half ``yaw_range_deg`` (either
-        sign), so that the millimetres next to the bottleneck, where the alignment is decided,
-        get as much of the search as the decimetres around it. The direction is an azimuth and
-        an elevation above the bottleneck (starts stay above it, as in the random collector);
-        the result is clipped to the random collector's far box."""
+        The distance runs log-uniformly from ``search_min_distance`` to the far range, so that
+        the millimetres next to the bottleneck, where the alignment is decided, get as much of
+        the search as the decimetres around it; the direction is an azimuth and an elevation
+        above the bottleneck (starts stay above it, as in the random collector); the yaw
+        offset is uniform in +-``yaw_range_deg`` / 2 at every distance, so the search also
+        finds poses that are in place but turned, which the random returns (whose yaw
+        converges with their position) seldom show. Clipped to the random collector's far box.
+        """
         cfg, bottleneck = self.cfg, self.demo.bottleneck_poses[stage]
         xy = np.asarray(cfg.xy_range, float)
         top = max(0.0, cfg.z_max - bottleneck[2])
@@ -152,10 +154,7 @@ class ActiveCollector(RandomCollector):
         direction = np.array([math.cos(u[2]) * math.cos(u[1]), math.cos(u[2]) * math.sin(u[1]),
                               math.sin(u[2])])
         position = np.clip(r * direction, [-xy[0], -xy[1], 0.0], [xy[0], xy[1], top])
-        wide = math.radians(cfg.yaw_range_deg) / 2
-        narrow = min(math.radians(cfg.search_min_yaw_deg), wide)
-        yaw = math.copysign(narrow * (wide / narrow) ** abs(u[3]), u[3]) if wide > 0 else 0.0
-        return np.array([*position, yaw])
+        return np.array([*position, u[3] * math.radians(cfg.yaw_range_deg) / 2])
 
     def to_pose(self, stage: int, u: np.ndarray) -> np.ndarray:
         """The start pose (4,) for search parameters ``u``, inside the workspace."""

@@ -226,7 +226,7 @@ class ActiveCollectorConfig(CollectorConfig):
     ``elites`` worst; returns from the ``returns_per_round`` worst candidates) until no
     candidate's error exceeds ``error_threshold`` (delta_err), the stage's frame budget is
     spent, or ``max_rounds`` rounds ran. The search covers the random collector's far range,
-    distance and yaw offset on a log scale down to ``search_min_*``."""
+    distance on a log scale down to ``search_min_distance``."""
 
     random_cycles: int = 40
     population: int = 12
@@ -239,10 +239,9 @@ class ActiveCollectorConfig(CollectorConfig):
     min_std: float = 0.05  # of the box, per dimension
     # What "the networks' error" at a pose is (ActiveCollector.errors): relative | absolute.
     error_metric: str = "relative"
-    # The search's nearest start (m) and smallest yaw offset (deg): distance and yaw offset
-    # are searched on a log scale from these up to the far range (ActiveCollector.offset).
+    # The search's nearest start (m): distance is searched on a log scale from it up to the
+    # far range (ActiveCollector.offset).
     search_min_distance: float = 0.002
-    search_min_yaw_deg: float = 0.5
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -257,7 +256,6 @@ class ActiveCollectorConfig(CollectorConfig):
         _require(self.max_rounds >= 1, "collector.max_rounds", "must be >= 1")
         _require(0 < self.min_std <= 1, "collector.min_std", "must be in (0, 1]")
         _require(self.search_min_distance > 0, "collector.search_min_distance", "must be > 0 m")
-        _require(self.search_min_yaw_deg > 0, "collector.search_min_yaw_deg", "must be > 0 deg")
         _require(self.error_metric in ("relative", "absolute"), "collector.error_metric",
                  f"must be relative or absolute, not {self.error_metric!r}")
 

@@ -106,7 +106,9 @@ def test_search_space_reaches_from_millimetres_to_the_far_range(world, tmp_path)
     assert 0.15 < (distance < 0.01).mean() < 0.5
     assert (distance > 0.1).mean() > 0.15
     assert (offsets[:, 2] >= 0).all() and (np.abs(offsets[:, :2]) <= np.array(cfg.collector.xy_range) + 1e-9).all()
+    # Yaw offsets uniform at every distance: turned poses next to the bottleneck are searched.
     yaw = np.degrees(np.abs(offsets[:, 3]))
-    assert (yaw < 3).mean() > 0.2 and yaw.max() <= cfg.collector.yaw_range_deg / 2 + 1e-9
+    assert yaw.max() <= cfg.collector.yaw_range_deg / 2 + 1e-9
+    assert (yaw[distance < 0.01] > 30).mean() > 0.4
     np.testing.assert_allclose(collector.offset(0, np.array([0.0, 0.3, np.pi / 2, 0.0]))[:3],
                                [0, 0, cfg.collector.search_min_distance], atol=1e-4)
