@@ -10,8 +10,10 @@ Per stage j, after ``random_cycles`` Random Self-Replay returns (at most half of
    bottleneck (:meth:`ActiveCollector.offset`): every candidate is physically visited by the robot, its error measured on the
    image it sees there against the label its pose gives (:meth:`ActiveCollector.errors`), and
    every frame on the way is recorded as data too;
-3. return to the bottleneck from the ``returns_per_round`` worst candidates, recorded as
-   ordinary Self-Replay trajectories;
+3. return to the bottleneck from the ``returns_per_round`` worst candidates, the round's
+   networks driving first (closed loop, up to ``on_policy_steps`` steps or until they report
+   the bottleneck reached), then the reaching controller; every frame recorded with its label
+   (:meth:`ActiveCollector.record_active_return`);
 
 until no candidate of a round has an error above ``error_threshold`` (the paper's delta_err) or
 the stage's frame budget is spent. The budget is ``frames_per_stage``, or by default what Random
@@ -332,8 +334,8 @@ class ActiveCollector(RandomCollector):
                 if self._stage_frames(j) >= active["budget_frames"]:
                     break
                 start = self.to_pose(j, np.asarray(returns["starts"][returns["done"]]))
-                self.record_return(j, state["index"], start, others,
-                                   {"kind": "active_return", "round": active["round"]})
+                self.record_active_return(j, state["index"], start, others,
+                                          {"kind": "active_return", "round": active["round"]})
                 state["index"], returns["done"] = state["index"] + 1, returns["done"] + 1
                 self._save(state)
             summary = {"stage": j, "round": active["round"], "max_error": worst,
@@ -352,6 +354,39 @@ class ActiveCollector(RandomCollector):
             if converged:
                 log.info("active stage %d: no start pose above error_threshold %.4f; done",
                          j, cfg.error_threshold)
+
+    def record_active_return(self, stage: int, index: int, start: np.ndarray, others: list[str],
+                             meta: dict) -> None:
+        """A return from ``start`` in which the round's networks drive first, closed loop as
+        the test-time controller does, for up to ``on_policy_steps`` steps or until their
+        reached test fires; then the reaching controller finishes the return to the
+        bottleneck. Every frame is recorded with the label its pose gives, so the data shows
+        the states the networks themselves lead to, where they stray or stop early."""
+        robot, bottleneck = self.robot, self.demo.bottleneck_poses[stage]
+        grip = float(self.demo.interaction_actions[stage][0][4])
+        network = self.run_cfg.network
+        agreement = network.reached_agreement * self.tolerance[0]
+        robot.move_to(start)
+        images, poses, masks = [], [], []
+        for _ in range(self.cfg.on_policy_steps):
+            image = robot.observe()
+            out = self.model.predict(image)
+            velocity = np.clip(out["action"][0, 0], -1, 1) * self.limits
+            fired = out["reached_prob"][0, 0] > network.reached_threshold
+            if fired and agreement:
+                fired = np.linalg.norm(velocity[:3]) / self.labels.gain_linear < agreement
+            if fired:
+                break
+            images.append(image)
+            poses.append(robot.pose())
+            masks.append(robot.body_classes([others]))
+            robot.step(np.append(velocity, grip))
+        tail = self.return_to_bottleneck(bottleneck, grip, others)
+        if images:
+            tail = tuple(np.concatenate([np.array(a, dtype=t.dtype), t])
+                         for a, t in zip((images, poses, masks), tail))
+        self.store.write(stage, index, *tail[:2], bottleneck, tail[2],
+                         {**meta, "on_policy_frames": len(images)})
 
     def _visit(self, j: int, state: dict, poses: list[np.ndarray], others,
                max_frames: int) -> tuple[np.ndarray, np.ndarray]:

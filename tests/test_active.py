@@ -112,3 +112,34 @@ def test_search_space_reaches_from_millimetres_to_the_far_range(world, tmp_path)
     assert (yaw[distance < 0.01] > 30).mean() > 0.4
     np.testing.assert_allclose(collector.offset(0, np.array([0.0, 0.3, np.pi / 2, 0.0]))[:3],
                                [0, 0, cfg.collector.search_min_distance], atol=1e-4)
+
+
+class _Drifting:
+    """Stands in for a round's networks: always drive +x at half speed, never report reached."""
+
+    def predict(self, images):
+        return {"action": np.array([[[0.5, 0.0, 0.0, 0.0]]]), "reached_prob": np.zeros((1, 1))}
+
+
+def test_active_returns_let_the_networks_drive_first(world, tmp_path):
+    cfg = typed_config("task=cup", "collector=active", "collector.on_policy_steps=12")
+    _, task, robot = world("task=cup")
+    demo = ScriptedOperator(task, robot).demonstrate(task.sample_placement(demo_rng(0)))
+    store = TrajectoryStore(tmp_path)
+    collector = ActiveCollector.from_config(cfg, task, robot, demo, store)
+    collector.model = _Drifting()
+    robot.reset(demo.placement)
+    start = demo.bottleneck_poses[0] + np.array([0.03, 0.02, 0.04, 0.2])
+    collector.record_active_return(0, 0, start, [], {"kind": "active_return"})
+    (_, _, path), = store.files()
+    from srlab.npzio import read_npz
+    arrays, meta = read_npz(path)
+    assert meta["on_policy_frames"] == 12
+    poses = arrays["poses"]
+    np.testing.assert_allclose(poses[0], start, atol=2e-3)
+    # The networks' drift shows in the data: the gripper went the way they said (+x in its
+    # frame), not toward the bottleneck, before the reaching controller brought it back.
+    yaw = start[3]
+    along = (poses[12, :2] - poses[0, :2]) @ np.array([np.cos(yaw), np.sin(yaw)])
+    assert along > 0.01
+    assert np.linalg.norm(poses[-1, :3] - demo.bottleneck_poses[0][:3]) < 2 * cfg.collector.stop_position
