@@ -358,9 +358,9 @@ class ActiveCollector(RandomCollector):
     def record_active_return(self, stage: int, index: int, start: np.ndarray, others: list[str],
                              meta: dict) -> None:
         """A return from ``start`` in which the round's networks drive first, closed loop as
-        the test-time controller does, for up to ``on_policy_steps`` steps or until their
-        reached test fires; then the reaching controller finishes the return to the
-        bottleneck. Every frame is recorded with the label its pose gives, so the data shows
+        the test-time controller does, for up to ``on_policy_steps`` steps, until their reached
+        test fires or the gripper is truly within the task's tolerance; then the reaching
+        controller finishes the return to the bottleneck. Every frame is recorded with the label its pose gives, so the data shows
         the states the networks themselves lead to, where they stray or stop early."""
         robot, bottleneck = self.robot, self.demo.bottleneck_poses[stage]
         grip = float(self.demo.interaction_actions[stage][0][4])
@@ -369,6 +369,9 @@ class ActiveCollector(RandomCollector):
         robot.move_to(start)
         images, poses, masks = [], [], []
         for _ in range(self.cfg.on_policy_steps):
+            rel = relative_bottleneck(robot.pose(), bottleneck)
+            if reached(rel, *self.tolerance)[0]:
+                break  # there, and the networks have not said so: the tail shows it
             image = robot.observe()
             out = self.model.predict(image)
             velocity = np.clip(out["action"][0, 0], -1, 1) * self.limits

@@ -244,7 +244,7 @@ class ActiveCollectorConfig(CollectorConfig):
     search_min_distance: float = 0.002
     # Steps an active return is driven by the round's networks before the reaching controller
     # takes over (ActiveCollector.record_active_return); 0: the reaching controller throughout.
-    on_policy_steps: int = 100
+    on_policy_steps: int = 40
 
     def __post_init__(self) -> None:
         super().__post_init__()
