@@ -5,15 +5,11 @@ Per stage j, after ``random_cycles`` Random Self-Replay returns (at most half of
 
 1. train stage j's reaching and reached networks on the stage's data so far, warm-started from
    the previous round (a one-stage :class:`srlab.learner.SelfReplayModule`);
-2. search start poses that maximise the networks' error with a cross-entropy method over
-   distance (log scale, millimetres to decimetres), direction and yaw offset from the
-   bottleneck (:meth:`ActiveCollector.offset`): every candidate is physically visited by the robot, its error measured on the
-   image it sees there against the label its pose gives (:meth:`ActiveCollector.errors`), and
-   every frame on the way is recorded as data too;
-3. return to the bottleneck from the ``returns_per_round`` worst candidates, the round's
-   networks driving first (closed loop, up to ``on_policy_steps`` steps or until they report
-   the bottleneck reached), then the reaching controller; every frame recorded with its label
-   (:meth:`ActiveCollector.record_active_return`);
+2. search start poses that maximise the networks' error with a cross-entropy method: every
+   candidate is physically visited by the robot, its error measured on the image it sees there
+   against the label its pose gives, and every frame on the way is recorded as data too;
+3. return to the bottleneck from the ``returns_per_round`` worst candidates, recorded as
+   ordinary Self-Replay trajectories;
 
 until no candidate of a round has an error above ``error_threshold`` (the paper's delta_err) or
 the stage's frame budget is spent. The budget is ``frames_per_stage``, or by default what Random
@@ -30,6 +26,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 import torch
@@ -60,10 +57,13 @@ class CrossEntropySearch:
     min_std: float = 0.05
     mean: np.ndarray | None = None
     std: np.ndarray | None = None
+    initial: Callable[[np.random.Generator, int], np.ndarray] | None = None
 
     def ask(self, rng: np.random.Generator) -> np.ndarray:
-        """The next population (population, dim)."""
+        """The next population (population, dim); the first from ``initial`` if given."""
         if self.mean is None:
+            if self.initial is not None:
+                return np.clip(self.initial(rng, self.population), self.low, self.high)
             return rng.uniform(self.low, self.high, size=(self.population, len(self.low)))
         points = rng.normal(self.mean, self.std, size=(self.population, len(self.low)))
         return np.clip(points, self.low, self.high)
@@ -130,37 +130,27 @@ class ActiveCollector(RandomCollector):
         small budgets still leave room for active rounds."""
         return max(1, min(self.cfg.random_cycles, self.per_stage // 2))
 
-    # -- the search space: start poses around the bottleneck, on a log scale of distance -------
+    # -- the search space: start poses as offsets from the bottleneck ---------------------------
     def box(self, stage: int) -> tuple[np.ndarray, np.ndarray]:
-        """(low, high) of the search parameters u = (log-distance fraction, azimuth, elevation,
-        yaw fraction); see :meth:`offset`."""
-        return np.array([0.0, -math.pi, 0.0, -1.0]), np.array([1.0, math.pi, math.pi / 2, 1.0])
-
-    def offset(self, stage: int, u: np.ndarray) -> np.ndarray:
-        """(dx, dy, dz, dyaw) from the bottleneck for search parameters ``u`` (4,).
-
-        The distance runs log-uniformly from ``search_min_distance`` to the far range, so that
-        the millimetres next to the bottleneck, where the alignment is decided, get as much of
-        the search as the decimetres around it; the direction is an azimuth and an elevation
-        above the bottleneck (starts stay above it, as in the random collector); the yaw
-        offset is uniform in +-``yaw_range_deg`` / 2 at every distance, so the search also
-        finds poses that are in place but turned, which the random returns (whose yaw
-        converges with their position) seldom show. Clipped to the random collector's far box.
-        """
-        cfg, bottleneck = self.cfg, self.demo.bottleneck_poses[stage]
+        """(low, high) of (dx, dy, dz, dyaw) offsets from the bottleneck that are searched."""
+        cfg = self.cfg
+        bottleneck = self.demo.bottleneck_poses[stage]
+        half_yaw = math.radians(cfg.yaw_range_deg) / 2
         xy = np.asarray(cfg.xy_range, float)
-        top = max(0.0, cfg.z_max - bottleneck[2])
-        far = math.hypot(*xy, top)
-        near = min(cfg.search_min_distance, far)
-        r = near * (far / near) ** u[0]
-        direction = np.array([math.cos(u[2]) * math.cos(u[1]), math.cos(u[2]) * math.sin(u[1]),
-                              math.sin(u[2])])
-        position = np.clip(r * direction, [-xy[0], -xy[1], 0.0], [xy[0], xy[1], top])
-        return np.array([*position, u[3] * math.radians(cfg.yaw_range_deg) / 2])
+        dz = max(0.0, cfg.z_max - bottleneck[2])
+        return np.array([-xy[0], -xy[1], 0.0, -half_yaw]), np.array([xy[0], xy[1], dz, half_yaw])
 
-    def to_pose(self, stage: int, u: np.ndarray) -> np.ndarray:
-        """The start pose (4,) for search parameters ``u``, inside the workspace."""
-        pose = self.demo.bottleneck_poses[stage] + self.offset(stage, np.asarray(u, float))
+    def random_offsets(self, stage: int, rng: np.random.Generator, n: int) -> np.ndarray:
+        """(n, 4) offsets drawn as the random collector draws its start poses (near and far)."""
+        bottleneck = self.demo.bottleneck_poses[stage]
+        starts = np.array([self.sample_start(stage, 0, rng) for _ in range(n)])
+        offsets = starts - bottleneck
+        offsets[:, 3] = wrap_angle(offsets[:, 3])
+        return offsets
+
+    def to_pose(self, stage: int, offset: np.ndarray) -> np.ndarray:
+        bottleneck = self.demo.bottleneck_poses[stage]
+        pose = bottleneck + offset
         pose[3] = wrap_angle(pose[3])
         low, high = np.asarray(self.robot.cfg.workspace_low), np.asarray(self.robot.cfg.workspace_high)
         pose[:3] = np.clip(pose[:3], low, high)
@@ -303,7 +293,8 @@ class ActiveCollector(RandomCollector):
                 fit = self.train_round(j, active["round"])
                 active.update(trained=True, fit=fit)
                 self._save(state)
-            search = CrossEntropySearch(low, high, cfg.population, cfg.elites, cfg.min_std)
+            search = CrossEntropySearch(low, high, cfg.population, cfg.elites, cfg.min_std,
+                                        initial=lambda rng, n, j=j: self.random_offsets(j, rng, n))
             if active["cem"] is not None:
                 search.restore(active["cem"])
             while active["iteration"] < cfg.iterations and active["returns"] is None:
@@ -334,8 +325,8 @@ class ActiveCollector(RandomCollector):
                 if self._stage_frames(j) >= active["budget_frames"]:
                     break
                 start = self.to_pose(j, np.asarray(returns["starts"][returns["done"]]))
-                self.record_active_return(j, state["index"], start, others,
-                                          {"kind": "active_return", "round": active["round"]})
+                self.record_return(j, state["index"], start, others,
+                                   {"kind": "active_return", "round": active["round"]})
                 state["index"], returns["done"] = state["index"] + 1, returns["done"] + 1
                 self._save(state)
             summary = {"stage": j, "round": active["round"], "max_error": worst,
@@ -354,42 +345,6 @@ class ActiveCollector(RandomCollector):
             if converged:
                 log.info("active stage %d: no start pose above error_threshold %.4f; done",
                          j, cfg.error_threshold)
-
-    def record_active_return(self, stage: int, index: int, start: np.ndarray, others: list[str],
-                             meta: dict) -> None:
-        """A return from ``start`` in which the round's networks drive first, closed loop as
-        the test-time controller does, for up to ``on_policy_steps`` steps, until their reached
-        test fires or the gripper is truly within the task's tolerance; then the reaching
-        controller finishes the return to the bottleneck. Every frame is recorded with the label its pose gives, so the data shows
-        the states the networks themselves lead to, where they stray or stop early."""
-        robot, bottleneck = self.robot, self.demo.bottleneck_poses[stage]
-        grip = float(self.demo.interaction_actions[stage][0][4])
-        network = self.run_cfg.network
-        agreement = network.reached_agreement * self.tolerance[0]
-        robot.move_to(start)
-        images, poses, masks = [], [], []
-        for _ in range(self.cfg.on_policy_steps):
-            rel = relative_bottleneck(robot.pose(), bottleneck)
-            if reached(rel, *self.tolerance)[0]:
-                break  # there, and the networks have not said so: the tail shows it
-            image = robot.observe()
-            out = self.model.predict(image)
-            velocity = np.clip(out["action"][0, 0], -1, 1) * self.limits
-            fired = out["reached_prob"][0, 0] > network.reached_threshold
-            if fired and agreement:
-                fired = np.linalg.norm(velocity[:3]) / self.labels.gain_linear < agreement
-            if fired:
-                break
-            images.append(image)
-            poses.append(robot.pose())
-            masks.append(robot.body_classes([others]))
-            robot.step(np.append(velocity, grip))
-        tail = self.return_to_bottleneck(bottleneck, grip, others)
-        if images:
-            tail = tuple(np.concatenate([np.array(a, dtype=t.dtype), t])
-                         for a, t in zip((images, poses, masks), tail))
-        self.store.write(stage, index, *tail[:2], bottleneck, tail[2],
-                         {**meta, "on_policy_frames": len(images)})
 
     def _visit(self, j: int, state: dict, poses: list[np.ndarray], others,
                max_frames: int) -> tuple[np.ndarray, np.ndarray]:

@@ -225,8 +225,7 @@ class ActiveCollectorConfig(CollectorConfig):
     ``iterations`` x ``population`` physically visited start poses refitted to the
     ``elites`` worst; returns from the ``returns_per_round`` worst candidates) until no
     candidate's error exceeds ``error_threshold`` (delta_err), the stage's frame budget is
-    spent, or ``max_rounds`` rounds ran. The search covers the random collector's far range,
-    distance on a log scale down to ``search_min_distance``."""
+    spent, or ``max_rounds`` rounds ran. The search box is the random collector's far range."""
 
     random_cycles: int = 40
     population: int = 12
@@ -239,12 +238,6 @@ class ActiveCollectorConfig(CollectorConfig):
     min_std: float = 0.05  # of the box, per dimension
     # What "the networks' error" at a pose is (ActiveCollector.errors): relative | absolute.
     error_metric: str = "relative"
-    # The search's nearest start (m): distance is searched on a log scale from it up to the
-    # far range (ActiveCollector.offset).
-    search_min_distance: float = 0.002
-    # Steps an active return is driven by the round's networks before the reaching controller
-    # takes over (ActiveCollector.record_active_return); 0: the reaching controller throughout.
-    on_policy_steps: int = 40
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -258,8 +251,6 @@ class ActiveCollectorConfig(CollectorConfig):
         _require(self.epochs_per_round >= 1, "collector.epochs_per_round", "must be >= 1")
         _require(self.max_rounds >= 1, "collector.max_rounds", "must be >= 1")
         _require(0 < self.min_std <= 1, "collector.min_std", "must be in (0, 1]")
-        _require(self.on_policy_steps >= 0, "collector.on_policy_steps", "must be >= 0")
-        _require(self.search_min_distance > 0, "collector.search_min_distance", "must be > 0 m")
         _require(self.error_metric in ("relative", "absolute"), "collector.error_metric",
                  f"must be relative or absolute, not {self.error_metric!r}")
 

@@ -93,53 +93,34 @@ def test_multirun_writes_one_summary_table(tmp_path):
     assert len(rows) == 3 and rows[1].split(",")[6] in ("0 1", '"0 1"')
 
 
-def test_search_space_reaches_from_millimetres_to_the_far_range(world, tmp_path):
+
+class _Constant:
+    """Stands in for a round's networks: the same output for every image."""
+
+    def __init__(self, action, reached_prob):
+        self.action, self.reached_prob = np.asarray(action, float), reached_prob
+
+    def predict(self, images):
+        n = len(images)
+        return {"action": np.tile(self.action, (n, 1, 1)), "reached_prob": np.full((n, 1), self.reached_prob)}
+
+
+def test_relative_error_weighs_a_miss_by_how_close_the_bottleneck_is(world, tmp_path):
     cfg = typed_config("task=cup", "collector=active")
     _, task, robot = world("task=cup")
     demo = ScriptedOperator(task, robot).demonstrate(task.sample_placement(demo_rng(0)))
     collector = ActiveCollector.from_config(cfg, task, robot, demo, TrajectoryStore(tmp_path))
-    low, high = collector.box(0)
-    u = np.random.default_rng(0).uniform(low, high, size=(2000, 4))
-    offsets = np.array([collector.offset(0, x) for x in u])
-    distance = np.linalg.norm(offsets[:, :3], axis=1)
-    # Log-uniform distance: a fair share within a centimetre, and the far range reached.
-    assert 0.15 < (distance < 0.01).mean() < 0.5
-    assert (distance > 0.1).mean() > 0.15
-    assert (offsets[:, 2] >= 0).all() and (np.abs(offsets[:, :2]) <= np.array(cfg.collector.xy_range) + 1e-9).all()
-    # Yaw offsets uniform at every distance: turned poses next to the bottleneck are searched.
-    yaw = np.degrees(np.abs(offsets[:, 3]))
-    assert yaw.max() <= cfg.collector.yaw_range_deg / 2 + 1e-9
-    assert (yaw[distance < 0.01] > 30).mean() > 0.4
-    np.testing.assert_allclose(collector.offset(0, np.array([0.0, 0.3, np.pi / 2, 0.0]))[:3],
-                               [0, 0, cfg.collector.search_min_distance], atol=1e-4)
-
-
-class _Drifting:
-    """Stands in for a round's networks: always drive +x at half speed, never report reached."""
-
-    def predict(self, images):
-        return {"action": np.array([[[0.5, 0.0, 0.0, 0.0]]]), "reached_prob": np.zeros((1, 1))}
-
-
-def test_active_returns_let_the_networks_drive_first(world, tmp_path):
-    cfg = typed_config("task=cup", "collector=active", "collector.on_policy_steps=12")
-    _, task, robot = world("task=cup")
-    demo = ScriptedOperator(task, robot).demonstrate(task.sample_placement(demo_rng(0)))
-    store = TrajectoryStore(tmp_path)
-    collector = ActiveCollector.from_config(cfg, task, robot, demo, store)
-    collector.model = _Drifting()
-    robot.reset(demo.placement)
-    start = demo.bottleneck_poses[0] + np.array([0.03, 0.02, 0.04, 0.2])
-    collector.record_active_return(0, 0, start, [], {"kind": "active_return"})
-    (_, _, path), = store.files()
-    from srlab.npzio import read_npz
-    arrays, meta = read_npz(path)
-    assert meta["on_policy_frames"] == 12
-    poses = arrays["poses"]
-    np.testing.assert_allclose(poses[0], start, atol=2e-3)
-    # The networks' drift shows in the data: the gripper went the way they said (+x in its
-    # frame), not toward the bottleneck, before the reaching controller brought it back.
-    yaw = start[3]
-    along = (poses[12, :2] - poses[0, :2]) @ np.array([np.cos(yaw), np.sin(yaw)])
-    assert along > 0.01
-    assert np.linalg.norm(poses[-1, :3] - demo.bottleneck_poses[0][:3]) < 2 * cfg.collector.stop_position
+    bottleneck = demo.bottleneck_poses[0]
+    # Straight above the bottleneck, 3 cm and 15 cm: the label is "down" (saturated at both).
+    poses = np.array([bottleneck + [0, 0, 0.03, 0], bottleneck + [0, 0, 0.15, 0]])
+    images = np.zeros((2, 64, 64, 3), np.uint8)
+    collector.model = _Constant([[0.0, 0.0, 0.0, 0.0]], 0.0)  # stands still, says "not there"
+    relative = collector.errors(images, poses, 0)
+    assert relative[0] > 4 * relative[1] > 0
+    collector.cfg.error_metric = "absolute"
+    absolute = collector.errors(images, poses, 0)
+    np.testing.assert_allclose(absolute[0], absolute[1])
+    # At the bottleneck a classifier that says "not there" is as wrong as it can be.
+    collector.cfg.error_metric = "relative"
+    at = collector.errors(images[:1], bottleneck[None], 0)
+    assert at[0] >= 1.0
