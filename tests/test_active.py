@@ -93,7 +93,6 @@ def test_multirun_writes_one_summary_table(tmp_path):
     assert len(rows) == 3 and rows[1].split(",")[6] in ("0 1", '"0 1"')
 
 
-
 class _Constant:
     """Stands in for a round's networks: the same output for every image."""
 

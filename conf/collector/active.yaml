@@ -15,3 +15,5 @@ iterations: 2
 returns_per_round: 8
 error_threshold: 0.01
 epochs_per_round: 2
+# relative: errors weighed by how close the bottleneck is; absolute: the same everywhere.
+error_metric: relative
