@@ -64,6 +64,9 @@ class TrajectoryStore:
               bottleneck: np.ndarray, segments: np.ndarray, meta: dict | None = None) -> None:
         path = self.path(stage, index)
         path.parent.mkdir(parents=True, exist_ok=True)
+        if path.exists():
+            # A trajectory rewritten after a resume: count from disk again, not twice.
+            self._frames = None
         write_npz(path, {"images": images, "poses": poses, "bottleneck": bottleneck,
                          "segments": segments},
                   {"stage": stage, "index": index, "frames": len(poses), **(meta or {})},

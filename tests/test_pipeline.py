@@ -113,3 +113,19 @@ def test_sigkill_mid_collection_then_rerun_gives_the_same_dataset(tmp_path, coll
     reference = TrajectoryStore(ref_dir / "dataset")
     assert store.sizes() == reference.sizes()
     assert store.fingerprint() == reference.fingerprint()
+
+
+def test_frame_count_survives_a_rewritten_trajectory(tmp_path):
+    # A collector killed between writing trajectory k and saving its state writes k again.
+    store = TrajectoryStore(tmp_path)
+    image, segment = np.zeros((1, 8, 8, 3), np.uint8), np.zeros((1, 8, 8), np.uint8)
+
+    def write(index, n):
+        store.write(0, index, np.repeat(image, n, 0), np.zeros((n, 4)), np.zeros(4),
+                    np.repeat(segment, n, 0))
+
+    write(0, 5)
+    assert store.frames(0) == 5
+    write(1, 3)
+    write(1, 4)
+    assert store.frames(0) == 9 == store.sizes()[0]["frames"]
