@@ -264,9 +264,6 @@ class ActiveCollector(RandomCollector):
     def _save(self, state: dict) -> None:
         self.store.save_state(state, self.robot.get_state())
 
-    def _stage_frames(self, stage: int) -> int:
-        return self.store.frames(stage)
-
     def _collect_stage(self, j: int, state: dict) -> None:
         cfg = self.cfg
         others = self.other_objects(j)
@@ -279,7 +276,7 @@ class ActiveCollector(RandomCollector):
             self._save(state)
         if state["active"] is None:
             budget = cfg.frames_per_stage or int(round(
-                self._stage_frames(j) / cycles * self.per_stage))
+                self.store.frames(j) / cycles * self.per_stage))
             state["active"] = {"round": 0, "budget_frames": budget, "trained": False,
                                "iteration": 0, "cem": None, "candidates": [], "returns": None}
             self._save(state)
@@ -287,7 +284,7 @@ class ActiveCollector(RandomCollector):
         low, high = self.box(j)
         # 2. Rounds of training, search and returns.
         while not active.get("converged"):
-            if self._stage_frames(j) >= active["budget_frames"] or active["round"] >= cfg.max_rounds:
+            if self.store.frames(j) >= active["budget_frames"] or active["round"] >= cfg.max_rounds:
                 break
             if not active["trained"]:
                 fit = self.train_round(j, active["round"])
@@ -300,7 +297,7 @@ class ActiveCollector(RandomCollector):
             while active["iteration"] < cfg.iterations and active["returns"] is None:
                 rng = generator(self.seed, COLLECT, ACTIVE, j, active["round"], active["iteration"])
                 offsets = search.ask(rng)
-                remaining = active["budget_frames"] - self._stage_frames(j)
+                remaining = active["budget_frames"] - self.store.frames(j)
                 visited, errors = self._visit(j, state, [self.to_pose(j, o) for o in offsets],
                                               others, remaining)
                 offsets = offsets[visited]
@@ -310,7 +307,7 @@ class ActiveCollector(RandomCollector):
                 active["iteration"] += 1
                 active["cem"] = search.state()
                 self._save(state)
-                if self._stage_frames(j) >= active["budget_frames"]:
+                if self.store.frames(j) >= active["budget_frames"]:
                     break
             candidates = np.asarray(active["candidates"], float)
             worst = float(candidates[:, 4].max()) if len(candidates) else 0.0
@@ -322,7 +319,7 @@ class ActiveCollector(RandomCollector):
                 self._save(state)
             returns = active["returns"]
             while returns["done"] < len(returns["starts"]):
-                if self._stage_frames(j) >= active["budget_frames"]:
+                if self.store.frames(j) >= active["budget_frames"]:
                     break
                 start = self.to_pose(j, np.asarray(returns["starts"][returns["done"]]))
                 self.record_return(j, state["index"], start, others,
@@ -332,7 +329,7 @@ class ActiveCollector(RandomCollector):
             summary = {"stage": j, "round": active["round"], "max_error": worst,
                        "mean_error": float(candidates[:, 4].mean()) if len(candidates) else 0.0,
                        "candidates": len(candidates), "returns": len(returns["starts"]),
-                       "frames": self._stage_frames(j), **active.get("fit", {})}
+                       "frames": self.store.frames(j), **active.get("fit", {})}
             state["rounds"].append(summary)
             log.info("active stage %d round %d: worst error %.4f over %d candidates, %d returns, "
                      "%d frames", j, active["round"], worst, len(candidates),
