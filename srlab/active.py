@@ -33,7 +33,7 @@ import torch
 from torch.utils.data import DataLoader
 
 from srlab.collect import RandomCollector
-from srlab.datamodule import FrameDataset
+from srlab.datamodule import FrameDataset, shuffle_others
 from srlab.dataset import DatasetError
 from srlab.geometry import wrap_angle
 from srlab.labels import reach_action, reached, relative_bottleneck
@@ -200,8 +200,16 @@ class ActiveCollector(RandomCollector):
             raise DatasetError(f"{path}: unreadable active-collection networks ({err}); move "
                                "it away to retrain this round") from None
 
-    def errors(self, images: np.ndarray, poses: np.ndarray, stage: int) -> np.ndarray:
-        """(N,) the networks' error on frames, by ``collector.error_metric``:
+    def errors(self, images: np.ndarray, poses: np.ndarray, stage: int,
+               segments: np.ndarray | None = None,
+               rng: np.random.Generator | None = None) -> np.ndarray:
+        """(N,) the networks' error on frames, by ``collector.error_metric``; with
+        ``segments`` (N, H, W) and ``collector.shuffled_views`` > 0, the mean over the frame
+        and that many copies with the other objects shuffled (:func:`shuffle_others`, drawn
+        from ``rng``): the error the robot can expect at this pose once the other objects
+        stand elsewhere, as at test time, where the one demo scene cannot show it.
+
+        Per frame, by ``collector.error_metric``:
 
         ``relative`` (default): the bottleneck error the reaching output implies (the action
         error times speed limit / gain: metres and radians of a proportional command) over
@@ -212,6 +220,13 @@ class ActiveCollector(RandomCollector):
         ``absolute``: the mean squared error of the normalised action plus the reached
         classifier's squared error, the same wherever the pose is.
         """
+        views = self.cfg.shuffled_views if segments is not None else 0
+        if views:
+            copies = [images] + [np.stack([shuffle_others(im, seg, rng)
+                                           for im, seg in zip(images, segments)])
+                                 for _ in range(views)]
+            flat = self.errors(np.concatenate(copies), np.tile(poses, (views + 1, 1)), stage)
+            return flat.reshape(views + 1, len(images)).mean(axis=0)
         rel = relative_bottleneck(poses, np.repeat(self.demo.bottleneck_poses[stage][None],
                                                    len(poses), axis=0))
         out = self.model.predict(images)
@@ -299,7 +314,7 @@ class ActiveCollector(RandomCollector):
                 offsets = search.ask(rng)
                 remaining = active["budget_frames"] - self.store.frames(j)
                 visited, errors = self._visit(j, state, [self.to_pose(j, o) for o in offsets],
-                                              others, remaining)
+                                              others, remaining, rng)
                 offsets = offsets[visited]
                 if len(offsets) >= cfg.elites:
                     search.tell(offsets, errors)
@@ -343,11 +358,11 @@ class ActiveCollector(RandomCollector):
                 log.info("active stage %d: no start pose above error_threshold %.4f; done",
                          j, cfg.error_threshold)
 
-    def _visit(self, j: int, state: dict, poses: list[np.ndarray], others,
-               max_frames: int) -> tuple[np.ndarray, np.ndarray]:
+    def _visit(self, j: int, state: dict, poses: list[np.ndarray], others, max_frames: int,
+               rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """Drive through ``poses`` (nearest first), recording every frame as one trajectory
         file, until ``max_frames`` are recorded. Returns the indices of the poses reached and
-        the networks' error on the image at each."""
+        the networks' error on the image at each (its shuffled views drawn from ``rng``)."""
         robot = self.robot
         images, recorded, masks = [], [], []
 
@@ -365,8 +380,9 @@ class ActiveCollector(RandomCollector):
             visited.append(k)
             at.append(len(images) - 1)
         images, recorded = np.array(images, dtype=np.uint8), np.array(recorded)
+        masks = np.array(masks, dtype=np.uint8)
         k = state["index"]
-        self.store.write(j, k, images, recorded, self.demo.bottleneck_poses[j],
-                         np.array(masks, dtype=np.uint8), {"kind": "active_visit"})
+        self.store.write(j, k, images, recorded, self.demo.bottleneck_poses[j], masks,
+                         {"kind": "active_visit"})
         state["index"] = k + 1
-        return np.array(visited), self.errors(images[at], recorded[at], j)
+        return np.array(visited), self.errors(images[at], recorded[at], j, masks[at], rng)

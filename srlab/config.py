@@ -238,6 +238,9 @@ class ActiveCollectorConfig(CollectorConfig):
     min_std: float = 0.05  # of the box, per dimension
     # What "the networks' error" at a pose is (ActiveCollector.errors): relative | absolute.
     error_metric: str = "relative"
+    # Copies of each candidate's image with the other objects shuffled that its error is
+    # averaged over (0: the image as seen in the demo scene only).
+    shuffled_views: int = 0
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -253,6 +256,7 @@ class ActiveCollectorConfig(CollectorConfig):
         _require(0 < self.min_std <= 1, "collector.min_std", "must be in (0, 1]")
         _require(self.error_metric in ("relative", "absolute"), "collector.error_metric",
                  f"must be relative or absolute, not {self.error_metric!r}")
+        _require(self.shuffled_views >= 0, "collector.shuffled_views", "must be >= 0")
 
 
 @dataclass
