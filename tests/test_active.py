@@ -123,3 +123,36 @@ def test_relative_error_weighs_a_miss_by_how_close_the_bottleneck_is(world, tmp_
     collector.cfg.error_metric = "relative"
     at = collector.errors(images[:1], bottleneck[None], 0)
     assert at[0] >= 1.0
+
+
+class _LeansOnOthers:
+    """Says "down, not there" (right straight above the bottleneck) only while the other
+    object's red patch is where the demo scene had it: a network that reaches relative to
+    the other object."""
+
+    def predict(self, images):
+        there = images[:, 10:20, 10:20, 0].mean(axis=(1, 2)) > 200
+        action = np.where(there[:, None], [0.0, 0.0, -1.0, 0.0], [1.0, 0.0, 0.0, 0.0])
+        return {"action": action[:, None, :], "reached_prob": np.zeros((len(images), 1))}
+
+
+def test_shuffled_views_expose_a_network_that_leans_on_the_other_objects(world, tmp_path):
+    cfg = typed_config("task=cup", "collector=active")
+    _, task, robot = world("task=cup")
+    demo = ScriptedOperator(task, robot).demonstrate(task.sample_placement(demo_rng(0)))
+    collector = ActiveCollector.from_config(cfg, task, robot, demo, TrajectoryStore(tmp_path))
+    poses = np.array([demo.bottleneck_poses[0] + [0, 0, 0.03, 0]] * 4)
+    images = np.full((4, 64, 64, 3), 90, np.uint8)
+    images[:, 10:20, 10:20] = [230, 20, 20]
+    segments = np.zeros((4, 64, 64), np.uint8)
+    segments[:, 10:20, 10:20] = 1  # the other object; the rest is table
+    collector.model = _LeansOnOthers()
+    plain = collector.errors(images, poses, 0, segments, np.random.default_rng(0))
+    collector.cfg.shuffled_views = 3
+    shuffled = collector.errors(images, poses, 0, segments, np.random.default_rng(0))
+    np.testing.assert_allclose(plain, 0.0, atol=1e-12)
+    assert np.all(shuffled > 0.3)
+    # A network that ignores the other objects errs the same on every view.
+    collector.model = _Constant([[0.0, 0.0, -1.0, 0.0]], 0.0)
+    np.testing.assert_allclose(collector.errors(images, poses, 0, segments,
+                                                np.random.default_rng(0)), plain)
