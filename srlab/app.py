@@ -97,7 +97,8 @@ def make_controller(cfg: Config, policy, demo: Demo) -> SelfReplayController:
     agreement = cfg.network.reached_agreement * cfg.task.reached_position
     return SelfReplayController(
         policy, demo, velocity_limits(cfg.robot.max_linear_speed, cfg.robot.max_yaw_rate),
-        cfg.network.reached_threshold, agreement or None, cfg.labels.gain_linear)
+        cfg.network.reached_threshold, agreement or None, cfg.labels.gain_linear,
+        cfg.network.stage_gate)
 
 
 def eval_robot(cfg: Config, task, robot):

@@ -276,6 +276,9 @@ class NetworkConfig:
     # ...and only while pi_j's command says the bottleneck is within this many times the
     # task's reached_position (0: the classifier alone decides, as in the paper).
     reached_agreement: float = 2.0
+    # Test time: the stage network's argmax runs only over stages up to the one after the last
+    # replayed interaction (a stage is completed only by replaying it; going back stays free).
+    stage_gate: bool = True
     # Share of training frames in which the objects a stage is not about are erased and
     # pasted elsewhere (srlab.datamodule.shuffle_others; masks from the simulator's
     # segmentation). 0 trains on the frames exactly as the paper does.

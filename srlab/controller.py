@@ -2,7 +2,10 @@
 
     stage j = argmax n(o);  if r_j(o): replay A_j  else: execute pi_j(o).
 
-The stage is re-predicted every step, so a dropped object sends the robot back a stage.
+The stage is re-predicted every step, so a dropped object sends the robot back a stage. With
+``stage_gate`` the argmax runs only over the stages the robot can be in: none beyond the one
+after the last interaction it replayed, since a stage is only ever completed by replaying its
+interaction (going back stays free).
 """
 
 from __future__ import annotations
@@ -28,10 +31,15 @@ class SelfReplayController:
     """``policy.predict(image)`` gives stage_probs (1, S), action (1, S, 4), reached_prob (1, S)."""
 
     def __init__(self, policy, demo: Demo, limits: np.ndarray, reached_threshold: float = 0.5,
-                 agreement_distance: float | None = None, gain_linear: float = 1.0):
+                 agreement_distance: float | None = None, gain_linear: float = 1.0,
+                 stage_gate: bool = False):
         """``agreement_distance`` (m): if set, r_j fires only while pi_j agrees the bottleneck
-        is that close (its unsaturated command is gain * distance)."""
+        is that close (its unsaturated command is gain * distance). ``stage_gate``: see the
+        module; call :meth:`reset` at the start of every episode and :meth:`replayed` after
+        every replayed interaction."""
         self.policy = policy
+        self.stage_gate = stage_gate
+        self.furthest = 0  # the highest stage the robot can be in this episode
         self.agreement_distance = agreement_distance
         self.gain_linear = gain_linear
         self.demo = demo
@@ -41,9 +49,18 @@ class SelfReplayController:
         # closed while carrying).
         self.grips = [float(a[0][4]) for a in demo.interaction_actions]
 
+    def reset(self) -> None:
+        """A new episode: nothing has been replayed yet."""
+        self.furthest = 0
+
+    def replayed(self, stage: int) -> None:
+        """``stage``'s interaction was just replayed: the next stage becomes possible."""
+        self.furthest = max(self.furthest, stage + 1)
+
     def decide(self, image: np.ndarray) -> Decision:
         out = self.policy.predict(image)
-        j = int(np.argmax(out["stage_probs"][0]))
+        probs = out["stage_probs"][0]
+        j = int(np.argmax(probs[: self.furthest + 1] if self.stage_gate else probs))
         reached_prob = float(out["reached_prob"][0, j])
         velocity = np.clip(out["action"][0, j], -1, 1) * self.limits
         reached = reached_prob > self.threshold

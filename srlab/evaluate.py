@@ -28,6 +28,7 @@ def run_episode(task, robot, controller: SelfReplayController, placement, max_st
     ``disturbance`` (if given) may undo one completed stage right after its replay."""
     demo = controller.demo
     robot.reset(placement)
+    controller.reset()
     alignments, end = [], "step_limit"
 
     def frame(wrist: np.ndarray | None = None) -> None:
@@ -53,6 +54,7 @@ def run_episode(task, robot, controller: SelfReplayController, placement, max_st
             for action in controller.interaction(j):
                 frame()
                 robot.step(action)
+            controller.replayed(j)
             if disturbance is not None:
                 disturbance.stage_ended(j)
             if j == demo.num_stages - 1:

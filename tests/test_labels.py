@@ -87,3 +87,21 @@ def test_controller_picks_the_stage_and_needs_both_heads_to_agree():
                                     0.5, agreement_distance=0.01, gain_linear=5.0).decide(image)
     assert not disagree.reached
     np.testing.assert_allclose(disagree.velocity, [0.1, 0, 0, 0])
+
+
+def test_stage_gate_allows_no_stage_beyond_the_next_unreplayed_one():
+    action = [[0.0] * 4, [0.0] * 4]
+    image = np.zeros((64, 64, 3), np.uint8)
+    policy = _Policy([0.2, 0.8], action, [0.0, 0.0])
+    gated = SelfReplayController(policy, _Demo(), LIMITS, 0.5, stage_gate=True)
+    assert gated.decide(image).stage == 0  # nothing replayed yet: stage 1 cannot be
+    gated.replayed(0)
+    assert gated.decide(image).stage == 1
+    policy.out["stage_probs"] = np.array([[0.9, 0.1]])
+    assert gated.decide(image).stage == 0  # back a stage (a dropped object) stays free
+    gated.reset()
+    policy.out["stage_probs"] = np.array([[0.2, 0.8]])
+    assert gated.decide(image).stage == 0
+    ungated = SelfReplayController(policy, _Demo(), LIMITS, 0.5)
+    assert ungated.decide(image).stage == 1
+
