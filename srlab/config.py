@@ -227,9 +227,9 @@ class ActiveCollectorConfig(CollectorConfig):
     candidate's error exceeds ``error_threshold`` (delta_err), the stage's frame budget is
     spent, or ``max_rounds`` rounds ran. The search box is the random collector's far range."""
 
-    random_cycles: int = 40
-    population: int = 12
-    elites: int = 4
+    random_cycles: int = 75
+    population: int = 8
+    elites: int = 3
     iterations: int = 2
     returns_per_round: int = 8
     error_threshold: float = 0.01
@@ -240,7 +240,7 @@ class ActiveCollectorConfig(CollectorConfig):
     error_metric: str = "relative"
     # Copies of each candidate's image with the other objects shuffled that its error is
     # averaged over (0: the image as seen in the demo scene only).
-    shuffled_views: int = 0
+    shuffled_views: int = 2
 
     def __post_init__(self) -> None:
         super().__post_init__()

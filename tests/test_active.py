@@ -147,6 +147,7 @@ def test_shuffled_views_expose_a_network_that_leans_on_the_other_objects(world, 
     segments = np.zeros((4, 64, 64), np.uint8)
     segments[:, 10:20, 10:20] = 1  # the other object; the rest is table
     collector.model = _LeansOnOthers()
+    collector.cfg.shuffled_views = 0
     plain = collector.errors(images, poses, 0, segments, np.random.default_rng(0))
     collector.cfg.shuffled_views = 3
     shuffled = collector.errors(images, poses, 0, segments, np.random.default_rng(0))

@@ -8,12 +8,15 @@ defaults:
 
 _target_: srlab.active.ActiveCollector
 name: active
-random_cycles: 40
-population: 12
-elites: 4
+random_cycles: 75
+population: 8
+elites: 3
 iterations: 2
 returns_per_round: 8
 error_threshold: 0.01
 epochs_per_round: 2
 # relative: errors weighed by how close the bottleneck is; absolute: the same everywhere.
 error_metric: relative
+# Copies of each candidate's image with the other objects shuffled, its error averaged over
+# them: what the networks would get wrong once the other objects stand elsewhere.
+shuffled_views: 2

@@ -1,0 +1,64 @@
+"""Trace one test episode of a trained run, step by step, up to the first replay.
+
+    python bench/trace_episode.py RUN_DIR EPISODE [overrides...]   (the overrides of that run)
+
+Prints, every ``--every`` control steps and at the step where r_j fires: the predicted stage
+and its probability, the gripper's true position and yaw error to that stage's bottleneck, the
+distance pi_j's command implies (|v| / gain), r_j's probability and the command itself. It
+tells apart a classifier that fires too early from a reaching network that settles in the wrong
+place believing it has arrived (implied distance near zero, true error large).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+import srlab  # noqa: F401  (chooses the EGL backend before mujoco loads)
+import numpy as np
+
+from srlab.app import make_controller
+from srlab.build import make_robot, make_task
+from srlab.config import compose_config, validate
+from srlab.demo import Demo
+from srlab.geometry import compose, pose_error
+from srlab.seeding import eval_rng
+from srlab.train import load_policy
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("run_dir", type=Path)
+    parser.add_argument("episode", type=int, help="test configuration index (from eval.seed)")
+    parser.add_argument("overrides", nargs="*")
+    parser.add_argument("--every", type=int, default=10)
+    parser.add_argument("--steps", type=int, default=300)
+    args = parser.parse_args()
+    cfg = validate(compose_config(args.overrides))
+    task = make_task(cfg.task)
+    robot = make_robot(cfg.robot, task)
+    demo = Demo.load(args.run_dir / "demo.npz", task=task.name, num_stages=task.num_stages)
+    controller = make_controller(cfg, load_policy(cfg, args.run_dir), demo)
+    robot.reset(task.sample_placement(eval_rng(cfg.eval.seed, args.episode)))
+    controller.reset()
+    print("step stage p(stage) | true error mm deg | pi implied mm | r_j | command")
+    for t in range(args.steps):
+        d = controller.decide(robot.observe())
+        bottleneck = compose(robot.body_pose(demo.references[d.stage]),
+                             demo.bottleneck_offsets[d.stage])
+        position, yaw = pose_error(robot.pose(), bottleneck)
+        if t % args.every == 0 or d.reached:
+            implied = 1000 * np.linalg.norm(d.velocity[:3]) / cfg.labels.gain_linear
+            print(f"{t:4d} {d.stage} {d.stage_prob:.2f} | {1000 * position:6.1f} "
+                  f"{math.degrees(yaw):5.0f} | {implied:5.1f} | {d.reached_prob:.2f} | "
+                  f"{np.round(d.velocity, 3).tolist()}")
+        if d.reached:
+            print(f"r_{d.stage} fired at step {t}")
+            break
+        robot.step(np.append(d.velocity, d.grip))
+    robot.close()
+
+
+if __name__ == "__main__":
+    main()
