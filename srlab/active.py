@@ -221,6 +221,8 @@ class ActiveCollector(RandomCollector):
         classifier's squared error, the same wherever the pose is.
         """
         views = self.cfg.shuffled_views if segments is not None else 0
+        if views and rng is None:
+            raise ValueError("ActiveCollector.errors: shuffled views need an rng")
         if views:
             copies = [images] + [np.stack([shuffle_others(im, seg, rng)
                                            for im, seg in zip(images, segments)])
