@@ -33,7 +33,7 @@ def reach_errors(cfg, robot, policy, demo, placement, poses=40, near=0.05, seed=
     errors = []
     for _ in range(poses):
         robot.reset(placement)
-        bottleneck = compose(robot.body_pose(demo.references[0]), demo.bottleneck_offsets[0])
+        bottleneck = demo.true_bottleneck(robot, 0)
         offset = np.array([*rng.uniform(-near, near, 2), rng.uniform(0, near), rng.uniform(-0.3, 0.3)])
         robot.reset(placement, gripper_pose=bottleneck + offset)
         predicted = policy.predict(robot.observe())["action"][0, 0]

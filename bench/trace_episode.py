@@ -22,7 +22,7 @@ from srlab.app import make_controller
 from srlab.build import make_robot, make_task
 from srlab.config import compose_config, validate
 from srlab.demo import Demo
-from srlab.geometry import compose, pose_error
+from srlab.geometry import pose_error
 from srlab.seeding import eval_rng
 from srlab.train import load_policy
 
@@ -45,8 +45,7 @@ def main() -> None:
     print("step stage p(stage) | true error mm deg | pi implied mm | r_j | command")
     for t in range(args.steps):
         d = controller.decide(robot.observe())
-        bottleneck = compose(robot.body_pose(demo.references[d.stage]),
-                             demo.bottleneck_offsets[d.stage])
+        bottleneck = demo.true_bottleneck(robot, d.stage)
         position, yaw = pose_error(robot.pose(), bottleneck)
         if t % args.every == 0 or d.reached:
             implied = 1000 * np.linalg.norm(d.velocity[:3]) / cfg.labels.gain_linear

@@ -248,7 +248,7 @@ class ActiveCollector(RandomCollector):
 
     # -- the whole collection ---------------------------------------------------------------------
     def run(self, progress_bar=None) -> dict:
-        robot, demo, cfg = self.robot, self.demo, self.cfg
+        robot, demo = self.robot, self.demo
         resumed = self.store.load_state()
         if resumed is None:
             robot.reset(demo.placement)

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from srlab.geometry import compose
 from srlab.npzio import read_npz, write_npz
 
 FORMAT = "srlab-demo"
@@ -47,6 +48,11 @@ class Demo:
     @property
     def num_stages(self) -> int:
         return len(self.references)
+
+    def true_bottleneck(self, robot, stage: int) -> np.ndarray:
+        """(4,) ``stage``'s bottleneck in ``robot``'s scene as it is now: the demo's offset
+        composed with its reference object's current pose."""
+        return compose(robot.body_pose(self.references[stage]), self.bottleneck_offsets[stage])
 
     def save(self, path: Path) -> str:
         """Write the demo; returns the file's sha256."""

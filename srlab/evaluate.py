@@ -12,7 +12,7 @@ import imageio.v3 as iio
 import numpy as np
 
 from srlab.controller import SelfReplayController
-from srlab.geometry import compose, pose_error
+from srlab.geometry import pose_error
 from srlab.perturb import Disturbance, Perturbations
 from srlab.pictures import side_by_side, upscale
 from srlab.robot import PhysicsError
@@ -45,7 +45,7 @@ def run_episode(task, robot, controller: SelfReplayController, placement, max_st
             if not decision.reached:
                 robot.step(np.append(decision.velocity, decision.grip))
                 continue
-            true_bottleneck = compose(robot.body_pose(demo.references[j]), demo.bottleneck_offsets[j])
+            true_bottleneck = demo.true_bottleneck(robot, j)
             position, yaw = pose_error(robot.pose(), true_bottleneck)
             alignments.append({"stage": j, "step": robot.steps, "position_error_mm": 1000 * position,
                                "yaw_error_deg": math.degrees(yaw)})

@@ -12,7 +12,6 @@ import math
 import numpy as np
 
 from srlab.demo import Demo
-from srlab.geometry import compose
 from srlab.robot import PhysicsError
 from srlab.seeding import ORACLE_ERROR, eval_rng, generator
 from srlab.task import Task
@@ -25,7 +24,7 @@ def oracle_episode(task: Task, robot, demo: Demo, placement, position_error: flo
     robot.reset(placement)
     try:
         for j in range(demo.num_stages):
-            goal = compose(robot.body_pose(demo.references[j]), demo.bottleneck_offsets[j])
+            goal = demo.true_bottleneck(robot, j)
             if position_error or yaw_error:
                 angle = rng.uniform(0, 2 * math.pi)
                 goal[:2] += position_error * np.array([math.cos(angle), math.sin(angle)])

@@ -78,7 +78,7 @@ def perturbation_pictures(cfg) -> tuple[np.ndarray, np.ndarray]:
     plain.reset(demo.placement)
     disturbance = Disturbance(task, plain, np.random.default_rng(0))
     disturbance.after_stage = 0
-    plain.move_to(compose(plain.body_pose(demo.references[0]), demo.bottleneck_offsets[0]))
+    plain.move_to(demo.true_bottleneck(plain, 0))
     disturbance.stage_starts(0)
     for action in demo.interaction_actions[0]:
         plain.step(action)
