@@ -57,3 +57,34 @@ def test_cup_is_lifted_by_friction(world):
 def test_without_finger_friction_the_cup_cannot_be_lifted(world):
     _, task, robot = world("task=cup", "robot.finger_friction=0")
     assert _grasp_and_lift(robot, task) < 0.01
+
+
+def _turned_about(pose: np.ndarray, pivot: np.ndarray, angle: float) -> np.ndarray:
+    """``pose`` (x, y, z, yaw) turned by ``angle`` about the vertical axis through ``pivot``."""
+    c, s = np.cos(angle), np.sin(angle)
+    dx, dy = pose[0] - pivot[0], pose[1] - pivot[1]
+    return np.array([pivot[0] + c * dx - s * dy, pivot[1] + s * dx + c * dy, pose[2],
+                     pose[3] + angle])
+
+
+@pytest.mark.parametrize("task_name", TASKS)
+def test_turning_the_whole_scene_about_the_vertical_leaves_the_wrist_image_alone(world, task_name):
+    """The one demo scene never turns, so a world-fixed cue in the image (a light from one
+    side shades an object's faces by their world direction) is fully confounded with the
+    object's yaw there; at test the objects stand turned and a network that learnt the cue
+    aims at the demo's world yaw. A wrist image may depend only on the pose relative to the
+    objects: turn everything together and it must not change."""
+    _, task, robot = world(f"task={task_name}")
+    placement = task.sample_placement(np.random.default_rng(3))
+    reference = task.stages[0].reference
+    pivot = placement[reference]
+    gripper = compose(pivot, task.stages[0].bottleneck_offset) + np.array([0.01, 0.0, 0.02, 0.3])
+    robot.reset(placement, gripper)
+    before = robot.observe().astype(float)
+    angle = np.radians(50)
+    robot.reset({name: _turned_about(p, pivot, angle) for name, p in placement.items()},
+                _turned_about(gripper, pivot, angle))
+    after = robot.observe().astype(float)
+    # With the key light from one side, insert's image changed by up to 17 of 255 in a few
+    # pixels: enough for its network to aim 30 to 60 degrees off on every turned placement.
+    assert np.abs(after - before).max() <= 2

@@ -4,7 +4,10 @@ is the plane z = 0. Included by each task's scene.xml.
 The table is plain and larger than anything the wrist camera sees from the workspace: a wrist
 image must depend only on where the gripper is relative to the objects (the premise of
 Self-Replay), so the table may give no cue of where on it the gripper is: no edges in view,
-no texture with a period the network could count. -->
+no texture with a period the network could count. For the same reason the key light comes
+from straight above: a light from one side shades an object's faces by their world direction,
+a cue of the gripper's world yaw that the one demo scene confounds with the object's yaw
+(tests/test_world.py turns the whole scene and checks the wrist image stays the same). -->
 <mujoco model="world">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="0.002" cone="elliptic" impratio="10" integrator="implicitfast"/>
@@ -29,7 +32,7 @@ no texture with a period the network could count. -->
     </default>
   </default>
   <worldbody>
-    <light name="key" pos="0.3 -0.3 1.2" dir="-0.25 0.25 -1" directional="true"
+    <light name="key" pos="0 0 1.2" dir="0 0 -1" directional="true"
            castshadow="false" diffuse="0.5 0.5 0.5" specular="0 0 0"/>
     <geom name="table" type="box" size="0.7 0.6 0.02" pos="0 0 -0.02" material="table"
           condim="4" friction="1 0.005 0.0001"/>
