@@ -35,6 +35,12 @@ class RandomCollector:
         self.limits = velocity_limits(robot.cfg.max_linear_speed, robot.cfg.max_yaw_rate)
 
     # -- start poses ---------------------------------------------------------------------------
+    @property
+    def near_yaw_deg(self) -> float:
+        """Full yaw range of near starts: ``collector.near_yaw_deg``, else the task's."""
+        own = self.cfg.near_yaw_deg
+        return self.task.cfg.near_yaw_deg if own is None else own
+
     def sample_start(self, stage: int, index: int,
                      rng: np.random.Generator | None = None) -> np.ndarray:
         """A start pose (4,) for trajectory ``index`` of ``stage``, from its own stream
@@ -44,7 +50,7 @@ class RandomCollector:
         bottleneck = self.demo.bottleneck_poses[stage]
         low, high = np.asarray(self.robot.cfg.workspace_low), np.asarray(self.robot.cfg.workspace_high)
         if rng.random() < cfg.near_fraction:
-            xy_range, z_top, yaw_range = np.full(2, cfg.near_xy), bottleneck[2] + cfg.near_z, cfg.near_yaw_deg
+            xy_range, z_top, yaw_range = np.full(2, cfg.near_xy), bottleneck[2] + cfg.near_z, self.near_yaw_deg
             z_bottom = bottleneck[2] - cfg.near_z_below
         else:
             xy_range, z_top, yaw_range = np.asarray(cfg.xy_range), cfg.z_max, cfg.yaw_range_deg

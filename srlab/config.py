@@ -73,10 +73,17 @@ class TaskConfig:
     # Set per task inside what its interaction tolerates (python -m srlab.tolerance).
     reached_position: float = 0.005  # m
     reached_yaw_deg: float = 10.0
+    # Full range of yaw offsets (deg) of the collector's near starts (collector.near_yaw_deg,
+    # unless that is set). Test placements turn the objects, so the gripper can arrive close to
+    # the bottleneck still turned by tens of degrees; the returns must show it there. Keep it
+    # inside the reference objects' symmetry (stack's cubes look the same every 90 degrees)
+    # and where the yaw can be seen at all (cup's round body).
+    near_yaw_deg: float = 40.0
 
     def __post_init__(self) -> None:
         _require((TASKS_DIR / self.name / "scene.xml").is_file(), "task.name",
                  f"no scene at tasks/{self.name}/scene.xml")
+        _require(0 <= self.near_yaw_deg <= 360, "task.near_yaw_deg", "must be in [0, 360]")
         _require(self.reached_position > 0, "task.reached_position", "must be > 0")
         _require(self.reached_yaw_deg > 0, "task.reached_yaw_deg", "must be > 0")
         _require(4 <= self.keypoints <= 64, "task.keypoints", "must be in [4, 64]")
@@ -193,7 +200,7 @@ class CollectorConfig:
     # paper, which keeps the robot above the objects): returns from below teach the reaching
     # nets to climb back after an overshoot.
     near_z_below: float = 0.0
-    near_yaw_deg: float = 40.0  # full range
+    near_yaw_deg: Optional[float] = None  # full range; null: the task's task.near_yaw_deg
     max_steps_per_trajectory: int = 200
     stop_position: float = 0.001  # m: a return ends this close to the bottleneck
     stop_yaw_deg: float = 0.3
@@ -211,8 +218,10 @@ class CollectorConfig:
                  "must be > 0")
         _require(self.stop_position > 0, "collector.stop_position", "must be > 0")
         _require(0 <= self.near_fraction <= 1, "collector.near_fraction", "must be in [0, 1]")
-        _require(self.near_xy >= 0 and self.near_z >= 0 and self.near_yaw_deg >= 0,
-                 "collector.near_xy", "near-start ranges must be >= 0")
+        _require(self.near_xy >= 0 and self.near_z >= 0, "collector.near_xy",
+                 "near-start ranges must be >= 0")
+        _require(self.near_yaw_deg is None or 0 <= self.near_yaw_deg <= 360,
+                 "collector.near_yaw_deg", "must be in [0, 360] or null")
         _require(0 <= self.near_z_below <= 0.03, "collector.near_z_below", "must be in [0, 0.03] m")
         _require(self.frames_per_stage is None or self.frames_per_stage > 0,
                  "collector.frames_per_stage", "must be > 0 or null")

@@ -129,3 +129,22 @@ def test_frame_count_survives_a_rewritten_trajectory(tmp_path):
     write(1, 3)
     write(1, 4)
     assert store.frames(0) == 9 == store.sizes()[0]["frames"]
+
+
+@pytest.mark.parametrize("overrides, half_range_deg", [
+    ((), 75.0),  # insert's own task.near_yaw_deg: 150
+    (("collector.near_yaw_deg=40",), 20.0),  # the collector's key wins when it is set
+    (("task=cup",), 20.0),  # the base default: 40
+])
+def test_near_starts_turn_as_far_as_the_task_asks(world, overrides, half_range_deg):
+    cfg, task, robot = world("task=insert", *overrides)
+    demo = ScriptedOperator(task, robot).demonstrate(task.sample_placement(demo_rng(0)), 0)
+    collector = RandomCollector(cfg.collector, cfg.labels, task, robot, demo, None, 1, 0)
+    bottleneck = demo.bottleneck_poses[0]
+    starts = np.array([collector.sample_start(0, k) for k in range(400)])
+    near = np.abs(starts[:, :2] - bottleneck[:2]).max(axis=1) <= cfg.collector.near_xy
+    near &= starts[:, 2] <= bottleneck[2] + cfg.collector.near_z
+    turn = np.degrees(np.abs(np.angle(np.exp(1j * (starts[near, 3] - bottleneck[3])))))
+    # (the odd far start that lands in the near box may be turned further: a quantile)
+    assert near.sum() > 100
+    assert half_range_deg * 0.85 < np.percentile(turn, 95) <= half_range_deg

@@ -10,3 +10,6 @@ keypoints: 8
 # (python -m srlab.tolerance task=insert).
 reached_position: 0.002
 reached_yaw_deg: 3.0
+# Test episodes reach the peg still turned by up to about 60 degrees (python bench/yaw_probe.py
+# shows which yaw a trained pi_0 aims at); near starts cover +-75.
+near_yaw_deg: 150.0
