@@ -17,13 +17,10 @@ from pathlib import Path
 import srlab  # noqa: F401  (chooses the EGL backend before mujoco loads)
 import numpy as np
 
-from srlab.build import make_robot, make_task
-from srlab.config import compose_config, validate
-from srlab.demo import Demo
+from srlab.app import load_trained_run
 from srlab.geometry import compose, relative
 from srlab.labels import reach_action, velocity_limits
 from srlab.seeding import eval_rng
-from srlab.train import load_policy
 
 
 def reach_errors(cfg, robot, policy, demo, placement, poses=40, near=0.05, seed=0) -> np.ndarray:
@@ -54,11 +51,7 @@ def moved_rigidly(placement: dict, anchor: str, rng: np.random.Generator) -> dic
 
 def main(argv: list[str]) -> None:
     run_dir = Path(argv[0])
-    cfg = validate(compose_config(argv[1:]))
-    task = make_task(cfg.task)
-    robot = make_robot(cfg.robot, task)
-    demo = Demo.load(run_dir / "demo.npz", task=task.name)
-    policy = load_policy(cfg, run_dir)
+    cfg, task, robot, demo, policy = load_trained_run(run_dir, argv[1:])
     rng = np.random.default_rng(0)
     rows = [("demo configuration", demo.placement)]
     rows += [(f"demo scene moved rigidly #{i}", moved_rigidly(demo.placement, demo.references[0], rng))

@@ -18,13 +18,9 @@ from pathlib import Path
 import srlab  # noqa: F401  (chooses the EGL backend before mujoco loads)
 import numpy as np
 
-from srlab.app import make_controller
-from srlab.build import make_robot, make_task
-from srlab.config import compose_config, validate
-from srlab.demo import Demo
+from srlab.app import load_trained_run, make_controller
 from srlab.geometry import pose_error
 from srlab.seeding import eval_rng
-from srlab.train import load_policy
 
 
 def main() -> None:
@@ -35,11 +31,8 @@ def main() -> None:
     parser.add_argument("--every", type=int, default=10)
     parser.add_argument("--steps", type=int, default=300)
     args = parser.parse_args()
-    cfg = validate(compose_config(args.overrides))
-    task = make_task(cfg.task)
-    robot = make_robot(cfg.robot, task)
-    demo = Demo.load(args.run_dir / "demo.npz", task=task.name, num_stages=task.num_stages)
-    controller = make_controller(cfg, load_policy(cfg, args.run_dir), demo)
+    cfg, task, robot, demo, policy = load_trained_run(args.run_dir, args.overrides)
+    controller = make_controller(cfg, policy, demo)
     robot.reset(task.sample_placement(eval_rng(cfg.eval.seed, args.episode)))
     controller.reset()
     print("step stage p(stage) | true error mm deg | pi implied mm | r_j | command")

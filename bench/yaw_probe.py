@@ -19,13 +19,10 @@ from pathlib import Path
 import srlab  # noqa: F401  (chooses the EGL backend before mujoco loads)
 import numpy as np
 
-from srlab.build import make_robot, make_task
-from srlab.config import compose_config, validate
-from srlab.demo import Demo
+from srlab.app import load_trained_run
 from srlab.geometry import wrap_angle
 from srlab.labels import reach_action, relative_bottleneck, velocity_limits
 from srlab.seeding import eval_rng
-from srlab.train import load_policy
 
 TURNS_DEG = np.arange(-75, 76, 15)
 
@@ -46,11 +43,7 @@ def main() -> None:
     parser.add_argument("--stage", type=int, default=0)
     parser.add_argument("--scenes", type=int, default=4)
     args = parser.parse_args()
-    cfg = validate(compose_config(args.overrides))
-    task = make_task(cfg.task)
-    robot = make_robot(cfg.robot, task)
-    demo = Demo.load(args.run_dir / "demo.npz", task=task.name, num_stages=task.num_stages)
-    policy = load_policy(cfg, args.run_dir)
+    cfg, task, robot, demo, policy = load_trained_run(args.run_dir, args.overrides)
     limits = velocity_limits(cfg.robot.max_linear_speed, cfg.robot.max_yaw_rate)
     j, reference = args.stage, demo.references[args.stage]
     demo_yaw = demo.placement[reference][3]

@@ -20,7 +20,7 @@ from omegaconf import OmegaConf
 from tqdm.auto import tqdm
 
 from srlab.build import make_robot, make_task
-from srlab.config import Config
+from srlab.config import Config, compose_config, validate
 from srlab.controller import SelfReplayController
 from srlab.dataset import TrajectoryStore
 from srlab.demo import Demo
@@ -70,6 +70,16 @@ def load_demo(task, run_dir: Path) -> Demo:
     if not path.exists():
         raise MissingInput(f"{path}: no demo in this run directory; run phase=demo first")
     return Demo.load(path, task=task.name, num_stages=task.num_stages)
+
+
+def load_trained_run(run_dir: Path, overrides: list[str]):
+    """(cfg, task, robot, demo, policy) of a trained run directory, its config composed from
+    the run's ``overrides``: what the analysis scripts under ``bench/`` start from."""
+    cfg = validate(compose_config(list(overrides)))
+    task = make_task(cfg.task)
+    robot = make_robot(cfg.robot, task)
+    demo = load_demo(task, Path(run_dir))
+    return cfg, task, robot, demo, load_policy(cfg, Path(run_dir))
 
 
 def phase_collect(cfg: Config, task, robot, run_dir: Path, demo: Demo) -> dict:

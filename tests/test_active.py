@@ -4,7 +4,6 @@ the multirun summary."""
 import json
 
 import numpy as np
-import pytest
 
 from srlab.active import ActiveCollector, CrossEntropySearch, maximise, nearest_first
 from srlab.dataset import TrajectoryStore
