@@ -11,6 +11,7 @@ import pytest
 
 from srlab.collect import RandomCollector
 from srlab.dataset import TrajectoryStore
+from srlab.geometry import wrap_angle
 from srlab.operator import ScriptedOperator
 from srlab.seeding import demo_rng
 
@@ -144,7 +145,7 @@ def test_near_starts_turn_as_far_as_the_task_asks(world, overrides, half_range_d
     starts = np.array([collector.sample_start(0, k) for k in range(400)])
     near = np.abs(starts[:, :2] - bottleneck[:2]).max(axis=1) <= cfg.collector.near_xy
     near &= starts[:, 2] <= bottleneck[2] + cfg.collector.near_z
-    turn = np.degrees(np.abs(np.angle(np.exp(1j * (starts[near, 3] - bottleneck[3])))))
+    turn = np.degrees(np.abs(wrap_angle(starts[near, 3] - bottleneck[3])))
     # (the odd far start that lands in the near box may be turned further: a quantile)
     assert near.sum() > 100
     assert half_range_deg * 0.85 < np.percentile(turn, 95) <= half_range_deg

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from srlab.config import group_options
-from srlab.geometry import compose
+from srlab.geometry import compose, relative
 
 TASKS = group_options("task")
 
@@ -59,14 +59,6 @@ def test_without_finger_friction_the_cup_cannot_be_lifted(world):
     assert _grasp_and_lift(robot, task) < 0.01
 
 
-def _turned_about(pose: np.ndarray, pivot: np.ndarray, angle: float) -> np.ndarray:
-    """``pose`` (x, y, z, yaw) turned by ``angle`` about the vertical axis through ``pivot``."""
-    c, s = np.cos(angle), np.sin(angle)
-    dx, dy = pose[0] - pivot[0], pose[1] - pivot[1]
-    return np.array([pivot[0] + c * dx - s * dy, pivot[1] + s * dx + c * dy, pose[2],
-                     pose[3] + angle])
-
-
 @pytest.mark.parametrize("task_name", TASKS)
 def test_turning_the_whole_scene_about_the_vertical_leaves_the_wrist_image_alone(world, task_name):
     """The one demo scene never turns, so a world-fixed cue in the image (a light from one
@@ -81,9 +73,12 @@ def test_turning_the_whole_scene_about_the_vertical_leaves_the_wrist_image_alone
     gripper = compose(pivot, task.stages[0].bottleneck_offset) + np.array([0.01, 0.0, 0.02, 0.3])
     robot.reset(placement, gripper)
     before = robot.observe().astype(float)
-    angle = np.radians(50)
-    robot.reset({name: _turned_about(p, pivot, angle) for name, p in placement.items()},
-                _turned_about(gripper, pivot, angle))
+    turned = pivot + np.array([0, 0, 0, np.radians(50)])  # the pivot's frame, turned
+
+    def turn(pose):
+        return compose(turned, relative(pivot, pose))
+
+    robot.reset({name: turn(p) for name, p in placement.items()}, turn(gripper))
     after = robot.observe().astype(float)
     # With the key light from one side, insert's image changed by up to 17 of 255 in a few
     # pixels: enough for its network to aim 30 to 60 degrees off on every turned placement.
