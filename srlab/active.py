@@ -6,10 +6,14 @@ Per stage j, after ``random_cycles`` Random Self-Replay returns (at most half of
 1. train stage j's reaching and reached networks on the stage's data so far, warm-started from
    the previous round (a one-stage :class:`srlab.learner.SelfReplayModule`);
 2. search start poses that maximise the networks' error with a cross-entropy method: every
-   candidate is physically visited by the robot, its error measured on the image it sees there
-   against the label its pose gives, and every frame on the way is recorded as data too;
-3. return to the bottleneck from the ``returns_per_round`` worst candidates, recorded as
-   ordinary Self-Replay trajectories;
+   candidate is physically visited by the robot and its error measured on the image it sees
+   there against the label its pose gives. With ``visits=return`` (default) each candidate
+   starts a Self-Replay return to the bottleneck, recorded as an ordinary trajectory: the
+   frames on the way back are the data, and a candidate costs what a random start costs;
+3. with ``visits=tour`` the candidates are instead toured in one recorded drive (nearest
+   first), then the ``returns_per_round`` worst are returned from. The drive between far
+   candidates costs about a third of a stage's frames and brings few near the bottleneck,
+   which is why it is not the default;
 
 until no candidate of a round has an error above ``error_threshold`` (the paper's delta_err) or
 the stage's frame budget is spent. The budget is ``frames_per_stage``, or by default what Random
@@ -17,7 +21,7 @@ Self-Replay collects with the run's budget: ``trajectories_per_stage`` times the
 the stage's random returns, so that both collectors can be compared at equal frames.
 
 Crash safety is that of the random collector: the state (CEM distribution, the round's
-candidates, pending returns) is saved after every trajectory file, and the round's networks
+candidates and their errors so far, pending returns) is saved after every trajectory file, and the round's networks
 after their training, so a killed collection loses at most the trajectory in flight.
 """
 
@@ -312,26 +316,32 @@ class ActiveCollector(RandomCollector):
             if active["cem"] is not None:
                 search.restore(active["cem"])
             while active["iteration"] < cfg.iterations and active["returns"] is None:
+                # The population is drawn again on a resume: same stream, same search state.
                 rng = generator(self.seed, COLLECT, ACTIVE, j, active["round"], active["iteration"])
                 offsets = search.ask(rng)
-                remaining = active["budget_frames"] - self.store.frames(j)
-                visited, errors = self._visit(j, state, [self.to_pose(j, o) for o in offsets],
-                                              others, remaining, rng)
+                if cfg.visits == "tour":
+                    remaining = active["budget_frames"] - self.store.frames(j)
+                    visited, errors = self._visit(j, state, [self.to_pose(j, o) for o in offsets],
+                                                  others, remaining, rng)
+                else:
+                    visited, errors = self._visit_by_returns(j, state, offsets, others)
                 offsets = offsets[visited]
                 if len(offsets) >= cfg.elites:
                     search.tell(offsets, errors)
                 active["candidates"] += [[*map(float, o), float(e)] for o, e in zip(offsets, errors)]
                 active["iteration"] += 1
-                active["cem"] = search.state()
+                active["cem"], active["scores"] = search.state(), []
                 self._save(state)
                 if self.store.frames(j) >= active["budget_frames"]:
                     break
             candidates = np.asarray(active["candidates"], float)
             worst = float(candidates[:, 4].max()) if len(candidates) else 0.0
             if active["returns"] is None:
+                # Visited by returns, every candidate already returned: a second return from
+                # the same start would record the same frames again.
                 order = np.argsort(candidates[:, 4])[::-1] if len(candidates) else []
                 chosen = [candidates[i, :4].tolist() for i in order[: cfg.returns_per_round]
-                          if candidates[i, 4] > cfg.error_threshold]
+                          if candidates[i, 4] > cfg.error_threshold] if cfg.visits == "tour" else []
                 active["returns"] = {"starts": chosen, "done": 0}
                 self._save(state)
             returns = active["returns"]
@@ -343,14 +353,15 @@ class ActiveCollector(RandomCollector):
                                    {"kind": "active_return", "round": active["round"]})
                 state["index"], returns["done"] = state["index"] + 1, returns["done"] + 1
                 self._save(state)
+            recorded = len(returns["starts"]) if cfg.visits == "tour" else len(candidates)
             summary = {"stage": j, "round": active["round"], "max_error": worst,
                        "mean_error": float(candidates[:, 4].mean()) if len(candidates) else 0.0,
-                       "candidates": len(candidates), "returns": len(returns["starts"]),
+                       "candidates": len(candidates), "returns": recorded,
                        "frames": self.store.frames(j), **active.get("fit", {})}
             state["rounds"].append(summary)
             log.info("active stage %d round %d: worst error %.4f over %d candidates, %d returns, "
                      "%d frames", j, active["round"], worst, len(candidates),
-                     len(returns["starts"]), summary["frames"])
+                     recorded, summary["frames"])
             converged = worst <= cfg.error_threshold
             state["active"] = active = {**active, "round": active["round"] + 1, "trained": False,
                                         "iteration": 0, "cem": None, "candidates": [],
@@ -360,10 +371,34 @@ class ActiveCollector(RandomCollector):
                 log.info("active stage %d: no start pose above error_threshold %.4f; done",
                          j, cfg.error_threshold)
 
+    def _visit_by_returns(self, j: int, state: dict, offsets: np.ndarray,
+                          others) -> tuple[np.ndarray, np.ndarray]:
+        """``collector.visits=return``: from each candidate offset in turn, a Self-Replay
+        return to the bottleneck, recorded as its own trajectory file (the drive out is not
+        recorded, as the random collector's drive to its start is not); the candidate's
+        error is the networks' on the return's first image, the one seen at the candidate.
+        Errors are saved after every file, so a resumed collection goes on with the next
+        candidate. Stops early when the stage's frame budget is spent. Returns the indices
+        of the candidates visited and their errors."""
+        active = state["active"]
+        scores = active.setdefault("scores", [])
+        for k in range(len(scores), len(offsets)):
+            if self.store.frames(j) >= active["budget_frames"]:
+                break
+            images, poses, masks = self.record_return(
+                j, state["index"], self.to_pose(j, offsets[k]), others,
+                {"kind": "active_return", "round": active["round"],
+                 "iteration": active["iteration"]})
+            rng = generator(self.seed, COLLECT, ACTIVE, j, active["round"], active["iteration"], k)
+            scores.append(float(self.errors(images[:1], poses[:1], j, masks[:1], rng)[0]))
+            state["index"] += 1
+            self._save(state)
+        return np.arange(len(scores)), np.asarray(scores, float)
+
     def _visit(self, j: int, state: dict, poses: list[np.ndarray], others, max_frames: int,
                rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-        """Drive through ``poses`` (nearest first), recording every frame as one trajectory
-        file, until ``max_frames`` are recorded. Returns the indices of the poses reached and
+        """``collector.visits=tour``: drive through ``poses`` (nearest first), recording
+        every frame as one trajectory file, until ``max_frames`` are recorded. Returns the indices of the poses reached and
         the networks' error on the image at each (its shuffled views drawn from ``rng``)."""
         robot = self.robot
         images, recorded, masks = [], [], []

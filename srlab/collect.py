@@ -96,13 +96,15 @@ class RandomCollector:
         return np.array(images, dtype=np.uint8), np.array(poses), np.array(masks, dtype=np.uint8)
 
     def record_return(self, stage: int, index: int, start: np.ndarray, others: list[str],
-                      meta: dict | None = None) -> None:
-        """Go to ``start`` (not recorded), return to the bottleneck recording, write the file."""
+                      meta: dict | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Go to ``start`` (not recorded), return to the bottleneck recording, write the file;
+        returns what was recorded (images, poses, segmentations)."""
         bottleneck = self.demo.bottleneck_poses[stage]
         self.robot.move_to(start)
         images, poses, masks = self.return_to_bottleneck(
             bottleneck, float(self.demo.interaction_actions[stage][0][4]), others)
         self.store.write(stage, index, images, poses, bottleneck, masks, meta)
+        return images, poses, masks
 
     def replay_interaction(self, stage: int, state: dict) -> None:
         """From the bottleneck, replay the demo's interaction: the scene moves to the next stage."""

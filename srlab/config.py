@@ -232,7 +232,8 @@ class ActiveCollectorConfig(CollectorConfig):
     """Active Self-Replay (srlab/active.py): ``random_cycles`` random returns per stage, then
     rounds of (train ``epochs_per_round`` epochs, warm-started; a cross-entropy search of
     ``iterations`` x ``population`` physically visited start poses refitted to the
-    ``elites`` worst; returns from the ``returns_per_round`` worst candidates) until no
+    ``elites`` worst, each candidate starting a recorded return, or with ``visits=tour``
+    toured in one recorded drive and the ``returns_per_round`` worst returned from) until no
     candidate's error exceeds ``error_threshold`` (delta_err), the stage's frame budget is
     spent, or ``max_rounds`` rounds ran. The search box is the random collector's far range."""
 
@@ -250,6 +251,10 @@ class ActiveCollectorConfig(CollectorConfig):
     # Copies of each candidate's image with the other objects shuffled that its error is
     # averaged over (0: the image as seen in the demo scene only).
     shuffled_views: int = 2
+    # How candidates are visited: return (each starts a recorded Self-Replay return, the
+    # drive out unrecorded) | tour (one recorded drive through them all, then returns from
+    # the returns_per_round worst).
+    visits: str = "return"
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -266,6 +271,8 @@ class ActiveCollectorConfig(CollectorConfig):
         _require(self.error_metric in ("relative", "absolute"), "collector.error_metric",
                  f"must be relative or absolute, not {self.error_metric!r}")
         _require(self.shuffled_views >= 0, "collector.shuffled_views", "must be >= 0")
+        _require(self.visits in ("return", "tour"), "collector.visits",
+                 f"must be return or tour, not {self.visits!r}")
 
 
 @dataclass
