@@ -353,7 +353,7 @@ class ActiveCollector(RandomCollector):
                                    {"kind": "active_return", "round": active["round"]})
                 state["index"], returns["done"] = state["index"] + 1, returns["done"] + 1
                 self._save(state)
-            recorded = len(returns["starts"]) if cfg.visits == "tour" else len(candidates)
+            recorded = returns["done"] if cfg.visits == "tour" else len(candidates)
             summary = {"stage": j, "round": active["round"], "max_error": worst,
                        "mean_error": float(candidates[:, 4].mean()) if len(candidates) else 0.0,
                        "candidates": len(candidates), "returns": recorded,

@@ -2,6 +2,7 @@
 the multirun summary."""
 
 import json
+import zipfile
 
 import numpy as np
 
@@ -58,20 +59,37 @@ def _active(world, root, *overrides):
 def test_active_stops_when_no_candidate_error_exceeds_delta_err(world, tmp_path):
     _, summary = _active(world, tmp_path / "a", "collector.error_threshold=1000")
     rounds = summary["rounds"]
-    assert len(rounds) == 1 and rounds[0]["returns"] == 0
+    # One round: its 3 candidates, each returned from, all below delta_err; then done.
+    assert len(rounds) == 1 and rounds[0]["candidates"] == rounds[0]["returns"] == 3
     assert rounds[0]["max_error"] <= 1000
     # Stopped early: well inside the 400-frame budget.
     assert summary["sizes"][0]["frames"] < 400
+
+
+def _kinds(collector) -> list:
+    return [json.loads(zipfile.ZipFile(p).read("meta.json")).get("kind")
+            for _, _, p in collector.store.files()]
 
 
 def test_active_keeps_searching_while_errors_exceed_delta_err(world, tmp_path):
     collector, summary = _active(world, tmp_path / "b", "collector.error_threshold=0")
     rounds = summary["rounds"]
     assert len(rounds) >= 2 or summary["sizes"][0]["frames"] >= 400
-    assert all(r["returns"] > 0 for r in rounds)
-    kinds = {json.loads(__import__("zipfile").ZipFile(p).read("meta.json")).get("kind")
-             for _, _, p in collector.store.files()}
-    assert {"random", "active_visit", "active_return"} <= kinds
+    assert all(r["returns"] == r["candidates"] > 0 for r in rounds)
+    kinds = _kinds(collector)
+    # Two random returns, then one return per candidate visited: no separate tour files.
+    assert kinds[:2] == ["random", "random"] and set(kinds[2:]) == {"active_return"}
+    assert len(kinds) == 2 + sum(r["candidates"] for r in rounds)
+
+
+def test_a_tour_records_one_drive_through_the_candidates_then_the_worst_returns(world, tmp_path):
+    collector, summary = _active(world, tmp_path / "c", "collector.error_threshold=0",
+                                 "collector.visits=tour")
+    rounds = summary["rounds"]
+    assert all(0 < r["returns"] <= 2 for r in rounds)
+    kinds = _kinds(collector)
+    assert kinds.count("active_visit") == len(rounds)
+    assert kinds.count("active_return") == sum(r["returns"] for r in rounds)
 
 
 def test_pose_head_trains_and_runs_end_to_end_on_the_smoke_budget(tmp_path):
