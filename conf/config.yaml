@@ -12,7 +12,7 @@ defaults:
   - base_config
   - task: cup
   - robot: mujoco_gripper
-  - collector: random
+  - collector: active
   - network: dsae
   - head: velocity
   - budget: default

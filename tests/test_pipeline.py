@@ -1,4 +1,5 @@
-"""Random Self-Replay end to end on the smoke budget, crash-safe collection, same seeds."""
+"""Self-Replay end to end on the smoke budget (with the default collector, active),
+crash-safe collection, same seeds."""
 
 import json
 import signal
@@ -29,7 +30,8 @@ def test_smoke_main_job_writes_complete_results(tmp_path):
                 "success_rate", "wilson_95", "per_episode", "dataset_size_per_stage",
                 "dataset_fingerprint", "robot_time_collecting_s", "wall_time_s"):
         assert key in r, key
-    assert r["task"] == "cup" and r["collector"] == "random" and r["episodes"] == 2
+    # The default collector is Active Self-Replay.
+    assert r["task"] == "cup" and r["collector"] == "active" and r["episodes"] == 2
     assert set(r["wall_time_s"]) == {"demo", "collect", "train", "eval"}
     assert set(r["dataset_size_per_stage"]) == {"0", "1"}
     assert all(n > 0 for n in r["dataset_size_per_stage"].values())
@@ -41,7 +43,7 @@ def test_smoke_main_job_writes_complete_results(tmp_path):
     assert (tmp_path / "policy.ckpt").is_file()
     assert list((tmp_path / "videos").glob("*.gif"))
     assert list((tmp_path / "figures").glob("keypoints_*.png"))
-    assert "| cup | random |" in result.stdout
+    assert "| cup | active |" in result.stdout
 
 
 def test_each_phase_runs_alone_on_the_run_directory(tmp_path):
@@ -56,7 +58,7 @@ def test_each_phase_runs_alone_on_the_run_directory(tmp_path):
 
 
 def _collect(world, root, seed, per_stage=3, task="cup"):
-    cfg, task_obj, robot = world(f"task={task}", f"seed={seed}")
+    cfg, task_obj, robot = world(f"task={task}", f"seed={seed}", "collector=random")
     demo = ScriptedOperator(task_obj, robot).demonstrate(
         task_obj.sample_placement(demo_rng(seed)), seed)
     store = TrajectoryStore(root)
@@ -90,7 +92,7 @@ ACTIVE = ("collector=active", "collector.random_cycles=3", "collector.population
           "collector.elites=2", "collector.iterations=2", "collector.returns_per_round=2")
 
 
-@pytest.mark.parametrize("collector", [(), ACTIVE, (*ACTIVE, "collector.visits=tour")],
+@pytest.mark.parametrize("collector", [("collector=random",), ACTIVE, (*ACTIVE, "collector.visits=tour")],
                          ids=["random", "active", "active-tour"])
 def test_sigkill_mid_collection_then_rerun_gives_the_same_dataset(tmp_path, collector):
     per_stage = 10
@@ -139,7 +141,7 @@ def test_frame_count_survives_a_rewritten_trajectory(tmp_path):
     (("task=cup",), 20.0),  # the base default: 40
 ])
 def test_near_starts_turn_as_far_as_the_task_asks(world, overrides, half_range_deg):
-    cfg, task, robot = world("task=insert", *overrides)
+    cfg, task, robot = world("task=insert", "collector=random", *overrides)
     demo = ScriptedOperator(task, robot).demonstrate(task.sample_placement(demo_rng(0)), 0)
     collector = RandomCollector(cfg.collector, cfg.labels, task, robot, demo, None, 1, 0)
     bottleneck = demo.bottleneck_poses[0]
