@@ -65,7 +65,8 @@ def main() -> None:
     parser.add_argument("--control-steps", type=int, default=300)
     parser.add_argument("overrides", nargs="*")
     args = parser.parse_args()
-    cfg = validate(compose_config([f"task={args.task}", *args.overrides]))
+    # It times the random collector, so its config is the random one.
+    cfg = validate(compose_config([f"task={args.task}", "collector=random", *args.overrides]))
     task = make_task(cfg.task)
     robot = make_robot(cfg.robot, task)
     demo = ScriptedOperator(task, robot).demonstrate(task.sample_placement(demo_rng(cfg.seed)))
