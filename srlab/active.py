@@ -21,8 +21,9 @@ Self-Replay collects with the run's budget: ``trajectories_per_stage`` times the
 the stage's random returns, so that both collectors can be compared at equal frames.
 
 Crash safety is that of the random collector: the state (CEM distribution, the round's
-candidates and their errors so far, pending returns) is saved after every trajectory file, and the round's networks
-after their training, so a killed collection loses at most the trajectory in flight.
+candidates and their errors so far, pending returns) is saved after every trajectory file, and
+the round's networks after their training, so a killed collection loses at most the trajectory
+in flight.
 """
 
 from __future__ import annotations
@@ -398,8 +399,9 @@ class ActiveCollector(RandomCollector):
     def _visit(self, j: int, state: dict, poses: list[np.ndarray], others, max_frames: int,
                rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """``collector.visits=tour``: drive through ``poses`` (nearest first), recording
-        every frame as one trajectory file, until ``max_frames`` are recorded. Returns the indices of the poses reached and
-        the networks' error on the image at each (its shuffled views drawn from ``rng``)."""
+        every frame as one trajectory file, until ``max_frames`` are recorded. Returns the
+        indices of the poses reached and the networks' error on the image at each (its
+        shuffled views drawn from ``rng``)."""
         robot = self.robot
         images, recorded, masks = [], [], []
 
