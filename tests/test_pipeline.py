@@ -92,7 +92,8 @@ ACTIVE = ("collector=active", "collector.random_cycles=3", "collector.population
           "collector.elites=2", "collector.iterations=2", "collector.returns_per_round=2")
 
 
-@pytest.mark.parametrize("collector", [("collector=random",), ACTIVE, (*ACTIVE, "collector.visits=tour")],
+@pytest.mark.parametrize("collector",
+                         [("collector=random",), ACTIVE, (*ACTIVE, "collector.visits=tour")],
                          ids=["random", "active", "active-tour"])
 def test_sigkill_mid_collection_then_rerun_gives_the_same_dataset(tmp_path, collector):
     per_stage = 10
