@@ -340,9 +340,11 @@ class ActiveCollector(RandomCollector):
             if active["returns"] is None:
                 # Visited by returns, every candidate already returned: a second return from
                 # the same start would record the same frames again.
-                order = np.argsort(candidates[:, 4])[::-1] if len(candidates) else []
-                chosen = [candidates[i, :4].tolist() for i in order[: cfg.returns_per_round]
-                          if candidates[i, 4] > cfg.error_threshold] if cfg.visits == "tour" else []
+                chosen = []
+                if cfg.visits == "tour":
+                    order = np.argsort(candidates[:, 4])[::-1] if len(candidates) else []
+                    chosen = [candidates[i, :4].tolist() for i in order[: cfg.returns_per_round]
+                              if candidates[i, 4] > cfg.error_threshold]
                 active["returns"] = {"starts": chosen, "done": 0}
                 self._save(state)
             returns = active["returns"]
