@@ -2,12 +2,12 @@
 the multirun summary."""
 
 import json
-import zipfile
 
 import numpy as np
 
 from srlab.active import ActiveCollector, CrossEntropySearch, maximise, nearest_first
 from srlab.dataset import TrajectoryStore
+from srlab.npzio import read_npz
 from srlab.operator import ScriptedOperator
 from srlab.seeding import demo_rng
 
@@ -67,8 +67,7 @@ def test_active_stops_when_no_candidate_error_exceeds_delta_err(world, tmp_path)
 
 
 def _kinds(collector) -> list:
-    return [json.loads(zipfile.ZipFile(p).read("meta.json")).get("kind")
-            for _, _, p in collector.store.files()]
+    return [read_npz(p)[1].get("kind") for _, _, p in collector.store.files()]
 
 
 def test_active_keeps_searching_while_errors_exceed_delta_err(world, tmp_path):
