@@ -14,6 +14,8 @@ Frames and shapes:
 from __future__ import annotations
 
 import math
+import os
+import sys
 from pathlib import Path
 from typing import Callable, Iterable, Mapping, Optional, Sequence
 
@@ -31,6 +33,31 @@ PREFIX = "robot/"
 _FATAL_WARNINGS = ("mjWARN_BADQPOS", "mjWARN_BADQVEL", "mjWARN_BADQACC")
 # Deeper than this (m) between two geoms is a blow-up, not a contact.
 MAX_PENETRATION = 0.02
+
+
+def _use_egl_if_headless() -> None:
+    """Render with EGL when MuJoCo picked its OpenGL backend before srlab could ask for it.
+
+    MuJoCo chooses the backend from MUJOCO_GL once, when ``mujoco`` is first imported; srlab
+    sets MUJOCO_GL=egl only if unset and only on its own import, so after ``import mujoco;
+    import srlab`` MuJoCo holds GLFW, which needs a display and fails headless. If MuJoCo saw
+    MUJOCO_GL unset and the environment now asks for EGL (srlab set it) or Linux has no
+    display, switch it to EGL; an explicit choice (MUJOCO_GL=glfw, osmesa, ...) is kept.
+    """
+    try:
+        from mujoco.rendering.classic import gl_context
+    except ImportError:  # another MuJoCo layout: leave it alone
+        return
+    if getattr(gl_context, "_MUJOCO_GL", None) != "":
+        return
+    wanted = os.environ.get("MUJOCO_GL", "").lower().strip()
+    headless = sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    if wanted == "egl" or (wanted == "" and headless):
+        from mujoco.egl import GLContext
+
+        gl_context.GLContext = GLContext
+        gl_context._MUJOCO_GL = "egl"
 
 
 class PhysicsError(RuntimeError):
@@ -292,6 +319,7 @@ class MujocoGripper:
     def _renderer(self, height: int, width: int) -> mujoco.Renderer:
         key = (height, width)
         if key not in self._renderers:
+            _use_egl_if_headless()
             self._renderers[key] = mujoco.Renderer(self.model, height, width)
         return self._renderers[key]
 
@@ -307,6 +335,7 @@ class MujocoGripper:
         bodies it shows, 0 for the table and background, len(groups) + 1 for any other body."""
         size = self.cfg.image_size
         if self._segmenter is None:
+            _use_egl_if_headless()
             self._segmenter = mujoco.Renderer(self.model, size, size)
             self._segmenter.enable_segmentation_rendering()
         self._segmenter.update_scene(self.data, camera=self._camera)

@@ -31,6 +31,10 @@ import numpy as np
 
 from srlab.operator import DemoRecorder
 
+# matplotlib's backends that only write files. Without a display matplotlib falls back to one
+# of them (agg), and plt.show() then returns at once with nothing shown.
+_FILE_BACKENDS = ("agg", "cairo", "pdf", "pgf", "ps", "svg", "template")
+
 # Key -> direction (v_x, v_y, v_z, v_yaw) as fractions of the limits.
 MOVES = {
     "w": (1, 0, 0, 0), "s": (-1, 0, 0, 0), "a": (0, 1, 0, 0), "d": (0, -1, 0, 0),
@@ -109,6 +113,11 @@ def main(argv: list[str]) -> None:
     except ImportError:
         raise SystemExit("srlab: error: the teleop window needs matplotlib: "
                          "pip install -e '.[teleop]'") from None
+    backend = plt.get_backend()
+    if backend.lower() in _FILE_BACKENDS:
+        print(f"srlab: error: no display for the teleop window (matplotlib backend "
+              f"'{backend}'); run it where a display is, or set DISPLAY", file=sys.stderr)
+        raise SystemExit(2)
     from srlab.build import make_robot, make_task
     from srlab.config import compose_config, validate
     from srlab.seeding import demo_rng

@@ -1,10 +1,15 @@
 """The keyboard recorder: key presses drive the robot and make a demo the pipeline can use."""
 
+import os
+import subprocess
+import sys
+
 import numpy as np
+import pytest
 
 from srlab.demo import Demo
 from srlab.geometry import compose, world_to_gripper, wrap_angle
-from srlab.oracle import run_oracle
+from srlab.oracle import oracle_episode, run_oracle
 from srlab.seeding import demo_rng
 from srlab.teleop import Teleop
 
@@ -31,10 +36,16 @@ def _press(teleop, key, n):
 
 
 def test_keyboard_demo_of_cup_is_a_working_demo(world, tmp_path):
+    """Working: every stage's bottleneck is recorded where the person marked it, the demo
+    solved its scene, replaying it there solves the scene again, and Self-Replay's premise
+    holds with it (true bottlenecks + its interactions solve every test configuration, as
+    with the scripted operator's demo in tests/test_oracle.py)."""
     cfg, task, robot = world("task=cup")
     teleop = Teleop(task, robot, task.sample_placement(demo_rng(0)))
+    marked = []
     for j, stage in enumerate(task.stages):
         _drive_to(teleop, compose(robot.body_pose(stage.reference), stage.bottleneck_offset))
+        marked.append(robot.pose())
         teleop.press("b")
         teleop.speed = 2  # 2.5 mm per step
         if j == 0:
@@ -53,6 +64,26 @@ def test_keyboard_demo_of_cup_is_a_working_demo(world, tmp_path):
     assert demo.success and demo.num_stages == 2
     demo.save(tmp_path / "demo.npz")
     loaded = Demo.load(tmp_path / "demo.npz", task="cup", num_stages=2)
+    np.testing.assert_allclose(loaded.bottleneck_poses, np.array(marked), atol=1e-9)
+    assert loaded.bottleneck_images.shape == (2, 64, 64, 3)
+    assert [len(a) for a in loaded.interaction_actions] == [30 + 1 + 12 + 40, 11 + 1 + 10 + 30]
     assert loaded.trajectory["phases"].tolist().count(1) == sum(len(a) for a in loaded.interaction_actions)
+    replay = oracle_episode(task, robot, loaded, loaded.placement)
+    assert replay["success"] and replay["physics_error"] is None, replay
     records = run_oracle(task, robot, loaded, episodes=4, eval_seed=cfg.eval.seed)
-    assert sum(r["success"] for r in records) >= 3
+    assert all(r["success"] for r in records), records
+
+
+def test_teleop_without_a_display_says_so_in_one_line_and_exits_2(tmp_path):
+    pytest.importorskip("matplotlib")
+    environ = {k: v for k, v in os.environ.items()
+               if k not in ("DISPLAY", "WAYLAND_DISPLAY", "MPLBACKEND")}
+    result = subprocess.run([sys.executable, "-m", "srlab.teleop", "task=cup", "--out",
+                             str(tmp_path / "demo.npz")], env=environ, cwd=tmp_path,
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2, (result.stdout, result.stderr)
+    assert result.stdout == ""
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("srlab: error: "), result.stderr
+    assert "display" in lines[0] and "DISPLAY" in lines[0]
+    assert not (tmp_path / "demo.npz").exists()
