@@ -2,13 +2,13 @@
 
 Configured in ``conf/config.yaml`` under ``hydra.callbacks``. Writes ``summary.md`` and
 ``summary.csv`` into the sweep directory (see :mod:`srlab.summary` for the grouping) and prints
-the markdown table. Jobs that failed (no ``results.json``, or no success rate) are listed and
-skipped, so one crashed job does not hide the others' numbers.
+the table. A job that failed left its one-line error in ``<job>/error.json``: the summary
+names it with that error, so one failed job hides neither the others' numbers nor itself, and
+``python -m srlab`` then exits with status 1 (:func:`failed_jobs`).
 """
 
 from __future__ import annotations
 
-import json
 import logging
 from pathlib import Path
 from typing import Any
@@ -17,6 +17,12 @@ from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
 log = logging.getLogger(__name__)
+_FAILED: list[str] = []
+
+
+def failed_jobs() -> list[str]:
+    """The job directories of the last multirun in this process that failed."""
+    return list(_FAILED)
 
 
 class MultirunSummary(Callback):
@@ -24,17 +30,8 @@ class MultirunSummary(Callback):
         from srlab.summary import write_summary
 
         sweep_dir = Path(config.hydra.sweep.dir)
-        done, missing = [], []
-        for job in sorted(p for p in sweep_dir.iterdir() if p.is_dir() and p.name.isdigit()):
-            results = job / "results.json"
-            if results.is_file() and "success_rate" in json.loads(results.read_text()):
-                done.append(job)
-            else:
-                missing.append(job.name)
-        if missing:
-            log.warning("multirun summary: jobs without results, skipped: %s", ", ".join(missing))
-        if not done:
-            log.warning("multirun summary: no finished job under %s", sweep_dir)
-            return
-        table = write_summary(done, sweep_dir)
-        print(f"\nSummary of {len(done)} runs ({sweep_dir / 'summary.md'}):\n{table}\n")
+        jobs = sorted((p for p in sweep_dir.iterdir() if p.is_dir() and p.name.isdigit()),
+                      key=lambda p: int(p.name))
+        text, found = write_summary(jobs, sweep_dir)
+        _FAILED[:] = [d for d, _ in found.failed]
+        print(f"\nSummary of {len(jobs)} jobs ({sweep_dir / 'summary.md'}):\n{text}\n")

@@ -59,3 +59,21 @@ hydra:
       _target_: callbacks.multirun_summary.MultirunSummary
   job:
     chdir: false
+  # Each command's composed config under a folder of its own: a later command on the same
+  # run directory (an evaluation, a resume) never overwrites what an earlier one recorded.
+  output_subdir: .hydra/${now:%Y-%m-%d_%H-%M-%S-%f}
+  job_logging:
+    formatters:
+      console:
+        format: "[%(asctime)s] %(message)s"
+        datefmt: "%H:%M:%S"
+    handlers:
+      console:
+        formatter: console
+    # Libraries' start-up lines that tell the user nothing (PyOpenGL's missing accelerate
+    # module, matplotlib's font cache); their warnings still show. Lightning's: srlab/train.py.
+    loggers:
+      OpenGL:
+        level: WARNING
+      matplotlib:
+        level: WARNING

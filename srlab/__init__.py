@@ -4,8 +4,12 @@
 """
 
 import os
+import warnings
 
 # Offscreen rendering without a display; must be set before mujoco is imported.
 os.environ.setdefault("MUJOCO_GL", "egl")
+# Lightning 2.6 asks torch 2.13's pytree in a way torch now calls deprecated, on every fit; it
+# is theirs to change and says nothing to a user of srlab.
+warnings.filterwarnings("ignore", message=r".*isinstance\(treespec, LeafSpec\)` is deprecated")
 
 __version__ = "0.1.0"

@@ -38,7 +38,7 @@ import torch
 from torch.utils.data import DataLoader
 
 from srlab.collect import RandomCollector
-from srlab.datamodule import FrameDataset, shuffle_others
+from srlab.datamodule import EpochShuffle, FrameDataset, shuffle_others
 from srlab.dataset import DatasetError
 from srlab.geometry import wrap_angle
 from srlab.labels import reach_action, reached, relative_bottleneck
@@ -182,11 +182,12 @@ class ActiveCollector(RandomCollector):
             self.model = self._new_model()
         model = self.model
         optimiser = model.configure_optimizers()
-        loader = DataLoader(data, batch_size=self.run_cfg.budget.batch_size, shuffle=True,
-                            generator=torch.Generator().manual_seed(round_))
+        sampler = EpochShuffle(data, seed=self.seed * 1000 + stage)
+        loader = DataLoader(data, batch_size=self.run_cfg.budget.batch_size, sampler=sampler)
         model.train()
         losses = []
-        for _ in range(self.cfg.epochs_per_round):
+        for epoch in range(self.cfg.epochs_per_round):
+            sampler.set_epoch(round_ * self.cfg.epochs_per_round + epoch)
             for batch in loader:
                 loss = model.losses(batch)["loss"]
                 optimiser.zero_grad()
@@ -267,9 +268,12 @@ class ActiveCollector(RandomCollector):
             # else the previous round's, which this round warm-starts from.
             if active and (active["trained"] or active["round"] > 0):
                 self._load_model(state["stage"])
+        # Trajectory files, with no total: the frame budget ends a stage, not a count.
+        self.progress_bar = progress_bar
         if progress_bar is not None:
-            progress_bar.reset(total=demo.num_stages)
-            progress_bar.update(state["stage"])
+            progress_bar.unit = "traj"
+            progress_bar.reset(total=None)
+            progress_bar.update(len(self.store.files()))
         while state["stage"] < demo.num_stages:
             j = state["stage"]
             self._collect_stage(j, state)
@@ -277,8 +281,8 @@ class ActiveCollector(RandomCollector):
             state["stage"], state["index"], state["active"] = j + 1, 0, None
             self.model = None
             self.store.save_state(state, robot.get_state())
-            if progress_bar is not None:
-                progress_bar.update(1)
+            # The stage's networks only served its rounds (and their resume).
+            self._model_path(j).unlink(missing_ok=True)
         return {"replays": state["replays"], "robot_time_s": robot.sim_time, "resets": 1,
                 "sizes": self.store.sizes(), "fingerprint": self.store.fingerprint(),
                 "rounds": state["rounds"]}
@@ -291,7 +295,9 @@ class ActiveCollector(RandomCollector):
         others = self.other_objects(j)
         # 1. Random Self-Replay cycles.
         cycles = self.random_cycles
-        while state["index"] < cycles:
+        # (an explicit frame budget smaller than the random cycles' frames ends them early)
+        while state["index"] < cycles and not (
+                cfg.frames_per_stage and self.store.frames(j) >= cfg.frames_per_stage):
             self.record_return(j, state["index"], self.sample_start(j, state["index"]), others,
                                {"kind": "random"})
             state["index"] += 1
@@ -425,5 +431,6 @@ class ActiveCollector(RandomCollector):
         k = state["index"]
         self.store.write(j, k, images, recorded, self.demo.bottleneck_poses[j], masks,
                          {"kind": "active_visit"})
+        self.advance(j)
         state["index"] = k + 1
         return np.array(visited), self.errors(images[at], recorded[at], j, masks[at], rng)

@@ -2,22 +2,27 @@
 
     demo     the operator's single demonstration             -> demo.npz
     collect  Self-Replay: the robot collects its own data     -> dataset/
-    train    the networks on that data                        -> checkpoints/, policy.ckpt
-    eval     the controller on unseen test configurations    -> results.json, videos/
+    train    the networks on that data                        -> policy.ckpt, figures/
+    eval     the controller on unseen test configurations    -> evals/<NNN>/
     all      demo, collect, train, eval; each skipped when its output is already complete
-    oracle   true bottlenecks + replay on test configurations (the premise check)
+    oracle   true bottlenecks + replay on test configurations (the premise check) -> evals/<NNN>/
+
+Before anything is written the command is checked against the run directory: the inputs the
+phases need must be there and intact, and the command must describe the run the directory
+holds (:func:`check_fits_run`). So a rejected command leaves every file as it was.
 """
 
 from __future__ import annotations
 
-import json
 import logging
+import subprocess
 import time
 from pathlib import Path
 
 from hydra.utils import get_class
 from omegaconf import OmegaConf
 from tqdm.auto import tqdm
+from tqdm.contrib.logging import logging_redirect_tqdm
 
 from srlab.build import make_robot, make_task
 from srlab.config import Config, compose_config, validate
@@ -30,39 +35,122 @@ from srlab.operator import DemoFailed, ScriptedOperator
 from srlab.oracle import run_oracle
 from srlab.paper import paper_success
 from srlab.perturb import Perturbations
-from srlab.results import summarize, write_results
+from srlab.results import (
+    PendingEvaluation, RecordError, disturbance_summary, now, read_results, summarize,
+    write_results,
+)
 from srlab.seeding import demo_rng, seed_everything
-from srlab.train import POLICY_FILE, load_policy, make_logger, train
+from srlab.train import POLICY_FILE, check_checkpoint, load_policy, make_logger, train
 
 log = logging.getLogger("srlab")
 DEMO_FILE = "demo.npz"
+PHASE_ORDER = ("demo", "collect", "train", "eval")
+
+# Config keys that only change how a trained run is evaluated: a later evaluation may set them
+# differently from the run's own config (and its record says so). Every other key describes
+# the run itself and must match what the run directory was made with.
+TEST_TIME_KEYS = ("phase", "logger", "eval", "budget.eval_episodes", "budget.max_episode_steps",
+                  "network.reached_threshold", "network.reached_agreement", "network.stage_gate")
 
 
 class MissingInput(RuntimeError):
     """A phase was asked to run on a run directory that lacks an earlier phase's output."""
 
 
-def record_demo(cfg: Config, task, robot, run_dir: Path) -> Demo:
-    """The operator's demo in the demo configuration, saved to ``run_dir/demo.npz``."""
+def method_name(cfg: Config) -> str:
+    return "oracle" if cfg.phase == "oracle" else f"self_replay_{cfg.collector.name}"
+
+
+def code_version() -> str:
+    """The srlab checkout's commit (with ``-dirty`` for local changes), else the version."""
+    from srlab import __version__
+    from srlab.config import REPO_ROOT
+
+    try:
+        out = subprocess.run(["git", "-C", str(REPO_ROOT), "describe", "--always", "--dirty"],
+                             capture_output=True, text=True, timeout=5)
+        if out.returncode == 0 and out.stdout.strip():
+            return out.stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return __version__
+
+
+# -- checks before anything is written -------------------------------------------------------------
+def _flat(value, prefix: str = "") -> dict:
+    if isinstance(value, dict):
+        out = {}
+        for k, v in value.items():
+            out.update(_flat(v, f"{prefix}{k}."))
+        return out
+    return {prefix[:-1]: value}
+
+
+def _is_test_time(key: str) -> bool:
+    return any(key == k or key.startswith(k + ".") for k in TEST_TIME_KEYS)
+
+
+def config_dict(cfg: Config) -> dict:
+    return OmegaConf.to_container(OmegaConf.structured(cfg))
+
+
+def check_fits_run(cfg: Config, record: dict, run_dir: Path) -> None:
+    """Refuse a command that describes another run than the one ``run_dir`` holds: every key
+    but the test-time ones (:data:`TEST_TIME_KEYS`) must have the value the run was made with.
+    Keys the record lacks (added to srlab since) are not compared."""
+    if not record:
+        return
+    if record.get("method") == "oracle" and cfg.phase != "oracle":
+        raise RecordError(f"phase={cfg.phase}: {run_dir} holds an oracle check, not a "
+                          "Self-Replay run; use a new hydra.run.dir")
+    old = _flat(record.get("config") or {})
+    new = _flat(config_dict(cfg))
+    for group in ("task", "robot", "collector", "network", "head", "budget"):
+        key = f"{group}.name"
+        if key in old and key in new and old[key] != new[key]:
+            raise RecordError(f"{group}={new[key]}: {run_dir} is a run of {group}={old[key]}; "
+                              "give the run's own value or a new hydra.run.dir")
+    for key, value in new.items():
+        if _is_test_time(key) or key not in old or old[key] == value:
+            continue
+        raise RecordError(f"{key}={value}: {run_dir} was made with {key}={old[key]}; give the "
+                          "run's own value or a new hydra.run.dir")
+
+
+def check_inputs(cfg: Config, task, run_dir: Path, record: dict) -> None:
+    """Every input the command's phases need is on disk and readable (else one line)."""
+    first = "demo" if cfg.phase in ("all", "oracle") else cfg.phase
+    if first in ("collect", "eval"):
+        load_demo(task, run_dir)
+    elif (run_dir / DEMO_FILE).exists():
+        Demo.load(run_dir / DEMO_FILE, task=task.name, num_stages=task.num_stages)
+    if first == "train" and "collection" not in record:
+        raise MissingInput(f"{run_dir / 'dataset'}: no complete collection; run phase=collect "
+                           "first")
+    if first == "eval":
+        if not (run_dir / POLICY_FILE).exists():
+            raise MissingInput(f"{run_dir / POLICY_FILE}: no trained networks; run phase=train "
+                               "first")
+        check_checkpoint(run_dir / POLICY_FILE)
+    if cfg.phase == "all" and (run_dir / POLICY_FILE).exists():
+        check_checkpoint(run_dir / POLICY_FILE)
+
+
+# -- phases -------------------------------------------------------------------------------------------
+def record_demo(cfg: Config, task, robot, run_dir: Path) -> tuple[Demo, dict]:
+    """The operator's demo in the demo configuration, saved to ``run_dir/demo.npz``; returns
+    it and its part of results.json."""
     placement = task.sample_placement(demo_rng(cfg.seed))
     demo = ScriptedOperator(task, robot).demonstrate(placement, seed=cfg.seed)
     if not demo.success:
         raise DemoFailed(f"the operator's demo of '{task.name}' (seed {cfg.seed}) did not succeed")
     digest = demo.save(run_dir / DEMO_FILE)
-    write_results(run_dir, {"demo": {
-        "file": DEMO_FILE, "sha256": digest, "steps": int(len(demo.trajectory["actions"])),
-        "bottleneck_poses": demo.bottleneck_poses, "placement": demo.placement,
-        "interaction_steps": [len(a) for a in demo.interaction_actions]}})
     log.info("demo: %d stages, %d steps, sha256 %s", demo.num_stages,
              len(demo.trajectory["actions"]), digest[:12])
-    return demo
-
-
-def load_or_record_demo(cfg: Config, task, robot, run_dir: Path) -> Demo:
-    path = run_dir / DEMO_FILE
-    if path.exists():
-        return Demo.load(path, task=task.name, num_stages=task.num_stages)
-    return record_demo(cfg, task, robot, run_dir)
+    return demo, {"demo": {
+        "file": DEMO_FILE, "sha256": digest, "steps": int(len(demo.trajectory["actions"])),
+        "bottleneck_poses": demo.bottleneck_poses, "placement": demo.placement,
+        "interaction_steps": [len(a) for a in demo.interaction_actions]}}
 
 
 def load_demo(task, run_dir: Path) -> Demo:
@@ -85,7 +173,10 @@ def load_trained_run(run_dir: Path, overrides: list[str]):
 def phase_collect(cfg: Config, task, robot, run_dir: Path, demo: Demo) -> dict:
     store = TrajectoryStore(run_dir / "dataset")
     collector = get_class(cfg.collector._target_).from_config(cfg, task, robot, demo, store)
-    with tqdm(desc=f"collect {task.name}", unit="traj", dynamic_ncols=True) as bar:
+    # (disable=None: bars only on a terminal, where log lines go above the bar; a log file
+    # gets the log lines alone)
+    with logging_redirect_tqdm(), tqdm(desc=f"collect {task.name} ({cfg.collector.name})",
+                                       unit="traj", dynamic_ncols=True, disable=None) as bar:
         summary = collector.run(progress_bar=bar)
     frames = sum(s["frames"] for s in summary["sizes"].values())
     log.info("collected %d frames in %.0f s of robot time; fingerprint %s", frames,
@@ -98,8 +189,6 @@ def phase_collect(cfg: Config, task, robot, run_dir: Path, demo: Demo) -> dict:
 
 
 def phase_train(cfg: Config, task, run_dir: Path, logger) -> dict:
-    if not (run_dir / "dataset").is_dir():
-        raise MissingInput(f"{run_dir / 'dataset'}: no dataset; run phase=collect first")
     return {"training": train(cfg, run_dir, task.num_stages, logger)}
 
 
@@ -121,104 +210,207 @@ def eval_robot(cfg: Config, task, robot):
     return robot, Perturbations(e, task, robot)
 
 
-def phase_eval(cfg: Config, task, robot, run_dir: Path, demo: Demo, logger) -> dict:
-    if not (run_dir / POLICY_FILE).exists():
-        raise MissingInput(f"{run_dir / POLICY_FILE}: no trained networks; run phase=train first")
+def eval_settings(cfg: Config, record: dict) -> dict:
+    """What this evaluation varies: its perturbations, and the controller settings where they
+    differ from the run's own config (an ablation at test time)."""
+    e = cfg.eval
+    perturbations = {"distractors": e.distractors, "lighting_moved": e.lighting.moved,
+                     "disturbance": e.disturbance}
+    old = _flat(record.get("config") or {})
+    controller = {key: value for key, value in _flat(config_dict(cfg)).items()
+                  if key.startswith("network.") and _is_test_time(key) and key in old
+                  and old[key] != value}
+    return {"perturbations": perturbations, "controller": controller}
+
+
+def is_clean(settings: dict) -> bool:
+    p = settings["perturbations"]
+    return not (p["distractors"] or p["lighting_moved"] or p["disturbance"]
+                or settings["controller"])
+
+
+def phase_eval(cfg: Config, task, robot, run_dir: Path, demo: Demo, logger, record: dict,
+               pending: PendingEvaluation) -> dict:
+    """Evaluate the trained networks; returns the evaluation's record (videos are written to
+    ``pending``)."""
     policy = load_policy(cfg, run_dir)
     controller = make_controller(cfg, policy, demo)
     robot, perturbations = eval_robot(cfg, task, robot)
-    with tqdm(total=cfg.eval.episodes, desc=f"eval {task.name}", unit="ep",
-              dynamic_ncols=True) as bar:
-        max_steps = min(cfg.task.max_episode_steps, cfg.budget.max_episode_steps or 10**9)
+    max_steps = min(cfg.task.max_episode_steps, cfg.budget.max_episode_steps or 10**9)
+    with tqdm(total=cfg.eval.episodes, desc=f"eval {task.name}", unit="episode",
+              dynamic_ncols=True, disable=None) as bar:
         try:
             records = evaluate(task, robot, controller, cfg.eval.episodes, cfg.eval.seed,
-                               max_steps, run_dir / "videos", cfg.eval.videos, bar, perturbations)
+                               max_steps, pending.video_dir, cfg.eval.videos, bar, perturbations)
         finally:
             if perturbations is not None:
                 robot.close()
     summary = summarize(records)
-    paper = paper_success(cfg.collector.name, task.name)
     if logger is not None:
         logger.log_metrics({"eval/success_rate": summary["success_rate"],
                             "eval/mean_stages_completed":
                                 sum(r["stages_completed"] for r in records) / len(records)})
-    print_table(task.name, cfg.collector.name, summary, paper)
-    e = cfg.eval
-    perturbed = {"distractors": e.distractors, "lighting_moved": e.lighting.moved,
-                 "disturbance": e.disturbance}
-    if e.disturbance:
-        disturbed = [r for r in records if r.get("disturbance")]
-        perturbed["disturbed_episodes"] = len(disturbed)
-        perturbed["recovered"] = sum(r["success"] for r in disturbed)
-    return {**summary, "per_episode": records, "paper_success_rate": paper,
-            "perturbations": perturbed}
+    settings = eval_settings(cfg, record)
+    perturbed = dict(settings["perturbations"])
+    if cfg.eval.disturbance:
+        perturbed.update(disturbance_summary(records))
+    return {**summary, "kind": "eval", "per_episode": records, "perturbations": perturbed,
+            "controller": settings["controller"], "clean": is_clean(settings),
+            "max_episode_steps": max_steps}
 
 
-def print_table(task: str, method: str, summary: dict, paper: float | None) -> None:
-    low, high = summary["wilson_95"]
-    paper_text = "-" if paper is None else f"{paper:.2f}"
-    print(f"\n| task | method | episodes | success | 95% CI | paper |\n|---|---|---:|---:|---|---:|\n"
-          f"| {task} | {method} | {summary['episodes']} | {summary['success_rate']:.2f} | "
-          f"[{low:.2f}, {high:.2f}] | {paper_text} |\n")
-
-
-def phase_oracle(cfg: Config, task, robot, run_dir: Path) -> dict:
-    demo = load_or_record_demo(cfg, task, robot, run_dir)
+def phase_oracle(cfg: Config, task, robot, demo: Demo) -> dict:
     records = run_oracle(task, robot, demo, cfg.eval.episodes, cfg.eval.seed)
     summary = summarize(records)
     log.info("oracle on %s: %d/%d = %.2f", task.name, summary["successes"], summary["episodes"],
              summary["success_rate"])
-    return {"oracle": {**summary, "per_episode": records}, **summary}
+    return {**summary, "kind": "oracle", "per_episode": records, "clean": True,
+            "perturbations": {"distractors": 0, "lighting_moved": False, "disturbance": False},
+            "controller": {}}
+
+
+def print_table(task: str, method: str, summary: dict, paper: float | None, budget: str) -> None:
+    low, high = summary["wilson_95"]
+    smoke = budget == "smoke"
+    paper_text = "-" if paper is None or smoke else f"{paper:.2f}"
+    print(f"\n| task | method | episodes | success | 95% CI | paper |\n|---|---|---:|---:|---|---:|\n"
+          f"| {task} | {method} | {summary['episodes']} | {summary['success_rate']:.2f} | "
+          f"[{low:.2f}, {high:.2f}] | {paper_text} |\n")
+    if smoke:
+        print("budget=smoke: a test that the pipeline runs, not a measurement; use the default "
+              "or paper budget for numbers.\n")
+
+
+# -- the command ------------------------------------------------------------------------------------
+def run_header(cfg: Config, overrides: list[str]) -> dict:
+    """What the run is, written to results.json with the first phase that completes."""
+    return {"task": cfg.task.name, "method": method_name(cfg), "collector": cfg.collector.name,
+            "network": cfg.network.name, "head": cfg.head.name, "seed": cfg.seed,
+            "budget": cfg.budget.name, "overrides": list(overrides), "config": config_dict(cfg),
+            "created": now(), "code_version": code_version()}
+
+
+def phases_to_run(cfg: Config, run_dir: Path, record: dict) -> list[str]:
+    """The phases the command still has to run. What is complete is never redone: the demo
+    file, a finished collection, the trained networks, and (for ``phase=all``) the main
+    evaluation. ``phase=eval`` and ``phase=oracle`` always make a new evaluation record."""
+    if cfg.phase in ("eval", "oracle"):
+        return [cfg.phase]
+    done = {"demo": (run_dir / DEMO_FILE).exists(), "collect": "collection" in record,
+            "train": (run_dir / POLICY_FILE).exists(), "eval": "success_rate" in record}
+    wanted = PHASE_ORDER if cfg.phase == "all" else (cfg.phase,)
+    return [p for p in wanted if not done[p]]
 
 
 def run(cfg: Config, run_dir: Path, overrides: list[str] | None = None) -> dict:
-    """Run ``cfg.phase`` in ``run_dir``; returns what was added to ``results.json``.
+    """Run ``cfg.phase`` in ``run_dir``; returns what was added to ``results.json`` (and the
+    evaluation record, under ``"evaluation"``, if one was made).
 
     ``overrides``: the command line's config overrides, kept to group runs in summaries."""
-    run_dir.mkdir(parents=True, exist_ok=True)
-    seed_everything(cfg.seed)
+    overrides = list(overrides or [])
+    record = read_results(run_dir)
     task = make_task(cfg.task)
+    check_fits_run(cfg, record, run_dir)
+    check_inputs(cfg, task, run_dir, record)
+    phases = phases_to_run(cfg, run_dir, record)
+    if not phases:
+        print(f"{run_dir}: phase {cfg.phase} is complete, nothing to do; a new evaluation: "
+              f"python -m srlab phase=eval hydra.run.dir={run_dir} [eval.<key>=<value> ...]")
+        return {}
+    seed_everything(cfg.seed)
     robot = make_robot(cfg.robot, task)
-    method = "oracle" if cfg.phase == "oracle" else f"self_replay_{cfg.collector.name}"
-    write_results(run_dir, {
-        "task": task.name, "method": method, "collector": cfg.collector.name,
-        "network": cfg.network.name, "head": cfg.head.name, "seed": cfg.seed, "eval_seed": cfg.eval.seed,
-        "budget": cfg.budget.name, "overrides": list(overrides or []), "config": OmegaConf.to_container(OmegaConf.structured(cfg))})
-    logger = make_logger(cfg, run_dir) if cfg.phase in ("all", "train", "eval") else None
-    phases = ["demo", "collect", "train", "eval"] if cfg.phase == "all" else [cfg.phase]
+    header = {} if record else run_header(cfg, overrides)
+    logger = make_logger(cfg, run_dir) if {"train", "eval"} & set(phases) else None
     out: dict = {}
     try:
+        demo = None
         for phase in phases:
             start = time.perf_counter()
+            part: dict = {}
             if phase == "demo":
-                if cfg.phase == "demo" or not (run_dir / DEMO_FILE).exists():
-                    record_demo(cfg, task, robot, run_dir)
-                part = {}
+                demo, part = record_demo(cfg, task, robot, run_dir)
             elif phase == "collect":
-                demo = load_demo(task, run_dir)
+                demo = demo or load_demo(task, run_dir)
                 part = phase_collect(cfg, task, robot, run_dir, demo)
             elif phase == "train":
-                if cfg.phase == "all" and (run_dir / POLICY_FILE).exists():
-                    continue
                 part = phase_train(cfg, task, run_dir, logger)
-            elif phase == "eval":
-                part = phase_eval(cfg, task, robot, run_dir, load_demo(task, run_dir), logger)
             else:
-                part = phase_oracle(cfg, task, robot, run_dir)
-            part["wall_time_s"] = {**_previous_wall(run_dir), phase: time.perf_counter() - start}
-            write_results(run_dir, part)
-            out.update(part)
+                demo = demo or (load_demo(task, run_dir) if phase == "eval" else
+                                _oracle_demo(cfg, task, robot, run_dir, header))
+                part = _evaluate(cfg, task, robot, run_dir, demo, logger,
+                                 {**read_results(run_dir), **header}, phase, start, overrides)
+                out["evaluation"] = part.pop("evaluation")
+            if part:
+                part["wall_time_s"] = {**read_results(run_dir).get("wall_time_s", {}),
+                                       phase: time.perf_counter() - start}
+                write_results(run_dir, {**header, **part})
+                header = {}
+                out.update(part)
     finally:
         robot.close()
-        if logger is not None and hasattr(logger, "finalize"):
-            logger.finalize("success")
-        if logger is not None and cfg.logger.name == "wandb":
-            import wandb
-
-            wandb.finish()
+        if logger is not None:
+            finish_logger(cfg, logger)
     return out
 
 
-def _previous_wall(run_dir: Path) -> dict:
-    path = run_dir / "results.json"
-    return json.loads(path.read_text()).get("wall_time_s", {}) if path.exists() else {}
+def _oracle_demo(cfg: Config, task, robot, run_dir: Path, header: dict) -> Demo:
+    if (run_dir / DEMO_FILE).exists():
+        return load_demo(task, run_dir)
+    demo, part = record_demo(cfg, task, robot, run_dir)
+    header.update(part)
+    return demo
+
+
+def _evaluate(cfg: Config, task, robot, run_dir: Path, demo: Demo, logger, record: dict,
+              phase: str, start: float, overrides: list[str]) -> dict:
+    """Run an evaluation (``eval`` or ``oracle``) and commit its record; returns the part of
+    results.json it adds (empty unless it is the run's main evaluation) and, under
+    ``"evaluation"``, the record's id."""
+    pending = PendingEvaluation(run_dir)
+    try:
+        if phase == "eval":
+            result = phase_eval(cfg, task, robot, run_dir, demo, logger, record, pending)
+        else:
+            result = phase_oracle(cfg, task, robot, demo)
+        method = record.get("method", method_name(cfg))
+        paper = paper_success(record.get("collector", cfg.collector.name), task.name) \
+            if result["kind"] == "eval" else None
+        main = (result["clean"] and "success_rate" not in record
+                and (result["kind"] == "oracle") == (method == "oracle"))
+        evaluation = {
+            **result, "task": task.name, "method": method if result["kind"] == "eval" else "oracle",
+            "run": {k: record.get(k) for k in ("task", "method", "collector", "network", "head",
+                                                "seed", "budget", "overrides")},
+            "eval_seed": cfg.eval.seed, "command_overrides": overrides, "main": main,
+            "test_time_config": {k: v for k, v in _flat(config_dict(cfg)).items()
+                                 if _is_test_time(k) and not k.startswith(("phase", "logger"))},
+            "paper_success_rate": paper, "created": now(), "code_version": code_version(),
+            "wall_time_s": time.perf_counter() - start}
+        eval_id = pending.commit(evaluation)
+    except BaseException:
+        pending.discard()
+        raise
+    log.info("evaluation record: %s", run_dir / "evals" / eval_id)
+    shown = "oracle" if result["kind"] == "oracle" else record.get("collector", cfg.collector.name)
+    print_table(task.name, shown, result, paper, cfg.budget.name)
+    if not main:
+        return {"evaluation": eval_id}
+    keep = ("episodes", "successes", "success_rate", "wilson_95", "per_episode",
+            "perturbations", "eval_seed", "paper_success_rate")
+    part = {k: evaluation[k] for k in keep}
+    if phase == "oracle":
+        part["oracle"] = {k: evaluation[k] for k in ("episodes", "successes", "success_rate",
+                                                      "wilson_95", "per_episode")}
+    return {**part, "main_evaluation": eval_id, "evaluation": eval_id}
+
+
+def finish_logger(cfg: Config, logger) -> None:
+    if hasattr(logger, "finalize"):
+        logger.finalize("success")
+    if cfg.logger.name == "wandb":
+        import wandb
+
+        if wandb.run is not None:
+            print(f"metrics: offline wandb run {wandb.run.dir.rsplit('/files', 1)[0]} "
+                  "(upload with wandb sync <that folder>)")
+            wandb.finish()

@@ -33,6 +33,7 @@ class RandomCollector:
         self.per_stage = trajectories_per_stage
         self.seed = seed
         self.limits = velocity_limits(robot.cfg.max_linear_speed, robot.cfg.max_yaw_rate)
+        self.progress_bar = None  # a tqdm bar counting trajectory files, while run() runs
 
     # -- start poses ---------------------------------------------------------------------------
     @property
@@ -104,7 +105,16 @@ class RandomCollector:
         images, poses, masks = self.return_to_bottleneck(
             bottleneck, float(self.demo.interaction_actions[stage][0][4]), others)
         self.store.write(stage, index, images, poses, bottleneck, masks, meta)
+        self.advance(stage)
         return images, poses, masks
+
+    def advance(self, stage: int) -> None:
+        """One more trajectory file of ``stage`` on the progress bar, if there is one."""
+        if self.progress_bar is not None:
+            self.progress_bar.set_postfix_str(
+                f"stage {stage + 1}/{self.demo.num_stages}, {self.store.frames(stage)} frames",
+                refresh=False)
+            self.progress_bar.update(1)
 
     def replay_interaction(self, stage: int, state: dict) -> None:
         """From the bottleneck, replay the demo's interaction: the scene moves to the next stage."""
@@ -135,9 +145,10 @@ class RandomCollector:
         else:
             state, sim = resumed
             robot.set_state(sim)
-        total = self.per_stage * demo.num_stages
+        self.progress_bar = progress_bar
         if progress_bar is not None:
-            progress_bar.reset(total=total)
+            progress_bar.unit = "traj"
+            progress_bar.reset(total=self.per_stage * demo.num_stages)
             progress_bar.update(state["stage"] * self.per_stage + state["index"])
         frames_budget = self.cfg.frames_per_stage
         while state["stage"] < demo.num_stages:
@@ -149,8 +160,6 @@ class RandomCollector:
                 self.record_return(j, k, self.sample_start(j, k), others)
                 state["index"] = k + 1
                 self.store.save_state(state, robot.get_state())
-                if progress_bar is not None:
-                    progress_bar.update(1)
             self.replay_interaction(j, state)
             state["stage"], state["index"] = j + 1, 0
             self.store.save_state(state, robot.get_state())

@@ -7,6 +7,8 @@ keys and wrong types while composing; :func:`validate` then builds the dataclass
 
 from __future__ import annotations
 
+import dataclasses
+import difflib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, List, Optional
@@ -441,8 +443,26 @@ def register_configs() -> None:
 register_configs()
 
 
+def check_known_keys(cfg: DictConfig, prefix: str = "") -> None:
+    """Refuse keys no schema declares: a ``+key=value`` override adds them silently, and a
+    typo there (``+eval.episods=3``) would otherwise change nothing without a word."""
+    schema = OmegaConf.get_type(cfg)
+    if dataclasses.is_dataclass(schema):
+        known = {f.name for f in dataclasses.fields(schema)}
+        for key in cfg.keys():
+            if key not in known:
+                close = difflib.get_close_matches(str(key), sorted(known), n=1)
+                hint = f"; did you mean {prefix}{close[0]}?" if close else ""
+                raise ConfigError(f"{prefix}{key}: no such key in the schema{hint}")
+    for key in cfg.keys():
+        node = cfg._get_node(key)
+        if isinstance(node, DictConfig) and not node._is_missing() and not node._is_none():
+            check_known_keys(node, f"{prefix}{key}.")
+
+
 def validate(cfg: DictConfig) -> Config:
     """Build the typed config; raises :class:`ConfigError` naming the first bad key."""
+    check_known_keys(cfg)
     return OmegaConf.to_object(cfg)
 
 

@@ -9,6 +9,11 @@ Batches are dicts:
     reached        (B,) float32 in {0, 1}
     relative_pose  (B, 4) float32, the bottleneck in the gripper frame (m, m, m, rad)
 The split into train and validation is by trajectory, never by frame.
+
+Every random draw of a training epoch (the order of the frames, each frame's augmentation) is
+keyed by the seed and the epoch number (:class:`EpochShuffle`), never carried over from the
+epochs before, so a training resumed from a checkpoint at an epoch's end goes on exactly as an
+uninterrupted one would.
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ from pathlib import Path
 import lightning as L
 import numpy as np
 import torch
-from torch.utils.data import DataLoader, Dataset
+from torch.utils.data import DataLoader, Dataset, Sampler
 
 from srlab.config import LabelConfig
 from srlab.dataset import Frames, TrajectoryStore
@@ -50,13 +55,15 @@ def shuffle_others(image: np.ndarray, segments: np.ndarray, rng: np.random.Gener
 
 
 class FrameDataset(Dataset):
-    """Frames with their labels; ``augment_prob`` > 0 applies :func:`shuffle_others`."""
+    """Frames with their labels; ``augment_prob`` > 0 applies :func:`shuffle_others`, drawn
+    from a stream of its own per (seed, epoch, frame)."""
 
     def __init__(self, frames: Frames, index: np.ndarray, labels: LabelConfig, limits: np.ndarray,
                  tolerance: tuple[float, float], augment_prob: float = 0.0, seed: int = 0):
         rel = relative_bottleneck(frames.poses[index], frames.bottlenecks[index])
         self.augment_prob = augment_prob
-        self.rng = generator(seed, TRAIN, 1)
+        self.seed = seed
+        self.epoch = 0  # set by EpochShuffle at the start of every epoch
         self.segments = frames.segments[index]
         self.images = torch.from_numpy(np.ascontiguousarray(frames.images[index]))
         self.stage = torch.from_numpy(frames.stages[index])
@@ -69,10 +76,30 @@ class FrameDataset(Dataset):
 
     def __getitem__(self, i):
         image = original = self.images[i]
-        if self.augment_prob and self.rng.random() < self.augment_prob:
-            image = torch.from_numpy(shuffle_others(image.numpy(), self.segments[i], self.rng))
+        if self.augment_prob:
+            rng = generator(self.seed, TRAIN, 1, self.epoch, i)
+            if rng.random() < self.augment_prob:
+                image = torch.from_numpy(shuffle_others(image.numpy(), self.segments[i], rng))
         return {"image": image, "stage_image": original, "stage": self.stage[i], "action": self.action[i],
                 "reached": self.reached[i], "relative_pose": self.relative_pose[i]}
+
+
+class EpochShuffle(Sampler):
+    """A fresh permutation of ``dataset`` per epoch, from ``(seed, epoch)`` alone; it tells the
+    dataset the epoch too, for its augmentation. Lightning calls :meth:`set_epoch` before
+    every epoch, a resumed fit included."""
+
+    def __init__(self, dataset: FrameDataset, seed: int):
+        self.dataset, self.seed, self.epoch = dataset, seed, 0
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = self.dataset.epoch = int(epoch)
+
+    def __len__(self) -> int:
+        return len(self.dataset)
+
+    def __iter__(self):
+        return iter(generator(self.seed, TRAIN, 2, self.epoch).permutation(len(self.dataset)).tolist())
 
 
 class SelfReplayDataModule(L.LightningDataModule):
@@ -105,9 +132,9 @@ class SelfReplayDataModule(L.LightningDataModule):
                                     self.tolerance)
 
     def train_dataloader(self) -> DataLoader:
-        shuffle = torch.Generator().manual_seed(self.seed)
-        return DataLoader(self.train_set, batch_size=self.batch_size, shuffle=True,
-                          generator=shuffle, drop_last=len(self.train_set) > self.batch_size)
+        return DataLoader(self.train_set, batch_size=self.batch_size,
+                          sampler=EpochShuffle(self.train_set, self.seed),
+                          drop_last=len(self.train_set) > self.batch_size)
 
     def val_dataloader(self) -> DataLoader:
         return DataLoader(self.val_set, batch_size=4 * self.batch_size)

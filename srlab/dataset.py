@@ -122,8 +122,11 @@ class TrajectoryStore:
         for stage, _, path in self.files():
             entry = out.setdefault(stage, {"trajectories": 0, "frames": 0})
             entry["trajectories"] += 1
-            with zipfile.ZipFile(path) as zf:
-                entry["frames"] += int(json.loads(zf.read("meta.json"))["frames"])
+            try:
+                with zipfile.ZipFile(path) as zf:
+                    entry["frames"] += int(json.loads(zf.read("meta.json"))["frames"])
+            except (zipfile.BadZipFile, zlib.error, KeyError, ValueError, OSError) as err:
+                raise DatasetError(f"{path}: corrupt trajectory file ({err})") from None
         return out
 
     def fingerprint(self) -> str:

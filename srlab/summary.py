@@ -1,97 +1,197 @@
-"""One table across finished runs: success over seeds per group of runs.
+"""One table across finished runs: success over seeds per group of runs and evaluations.
 
     python -m srlab.summary outputs/cup/* outputs/stack/* [--out DIR]
 
-Reads each run directory's ``results.json``. Runs are grouped by task, collector, network,
-head and budget, and by every other command-line override except ``seed`` (so a sweep over
-``network.shuffle_others=0,0.8`` gives one row per value). Per group: the seeds, each seed's
-success rate, their mean and standard deviation, a 95% Wilson interval over all the group's
-episodes, and the paper's number where there is one. ``--out DIR`` also writes
-``summary.md`` and ``summary.csv`` there (the multirun callback does this for every sweep).
+Reads each run directory's ``results.json`` (what the run is) and every evaluation record
+under its ``evals/`` (what was measured; a run from before evaluation records counts its
+``results.json`` as one). Rows group runs by task, method, network, head and budget, by every
+other command-line override of the run except ``seed`` (so a sweep over
+``network.shuffle_others=0,0.8`` gives one row per value), and by the evaluation: its
+perturbations or test-time changes (``evaluation``) and its test set (``eval.seed`` x
+episodes). Per row: the seeds, each seed's success rate, their mean and standard deviation, a
+95% Wilson interval over all the row's episodes, and the paper's number where there is one.
+
+Where a run holds several evaluations with the same settings, the latest is shown; the notes
+under the table name the record behind every number, and list the directories that were
+skipped (not yet evaluated, not a run) or whose job failed, with its error. ``--out DIR`` also
+writes ``summary.md`` and ``summary.csv`` there (the multirun callback does this for every
+sweep).
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
-import json
+import sys
 from collections import defaultdict
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from srlab.paper import paper_success
-from srlab.results import wilson_interval
-
-
-def load_runs(run_dirs: list[Path]) -> list[dict]:
-    runs = []
-    for d in run_dirs:
-        path = Path(d) / "results.json"
-        if not path.is_file():
-            raise SystemExit(f"srlab: error: {path}: no results.json")
-        result = json.loads(path.read_text())
-        if "success_rate" in result and result.get("method") != "oracle":
-            runs.append(result)
-    return runs
-
+from srlab.results import (
+    ERROR_FILE, EVALS_DIR, RESULTS_FILE, RecordError, eval_records, read_json, read_results,
+    wilson_interval,
+)
 
 # Overrides that are columns of their own (or the seeds being averaged), not a group label.
 _COLUMNS = ("task", "collector", "network", "head", "budget", "seed", "logger", "phase")
 
 
+@dataclass
+class Collection:
+    """What :func:`load_runs` found: one entry per evaluation shown, and what was not shown."""
+
+    entries: list[dict] = field(default_factory=list)
+    shown: list[tuple[str, str, str]] = field(default_factory=list)  # run, record, why
+    hidden: list[tuple[str, str]] = field(default_factory=list)  # run, record superseded
+    skipped: list[tuple[str, str]] = field(default_factory=list)  # dir, why
+    failed: list[tuple[str, str]] = field(default_factory=list)  # dir, error
+
+
 def other_overrides(run: dict) -> str:
     """The run's command-line overrides that are not table columns, as one label."""
     keep = []
-    for o in run.get("overrides", []):
+    for o in run.get("overrides", []) or []:
         key = o.split("=", 1)[0].lstrip("+~")
-        if key not in _COLUMNS and not key.startswith("hydra"):
+        if key not in _COLUMNS and not key.startswith(("hydra", "eval.")):
             keep.append(o)
     return " ".join(sorted(keep))
 
 
-def summary_rows(runs: list[dict]) -> list[dict]:
+def evaluation_label(record: dict) -> str:
+    """What an evaluation changed from a clean one: perturbations, test-time settings."""
+    p = record.get("perturbations") or {}
+    parts = []
+    if p.get("distractors"):
+        parts.append(f"distractors={p['distractors']}")
+    if p.get("lighting_moved"):
+        parts.append("lighting moved")
+    if p.get("disturbance"):
+        parts.append("disturbance")
+    parts += [f"{k}={v}" for k, v in sorted((record.get("controller") or {}).items())]
+    return ", ".join(parts) or "-"
+
+
+def _legacy_record(results: dict) -> dict:
+    """A run from before evaluation records: its results.json holds its one evaluation."""
+    return {**{k: results.get(k) for k in ("episodes", "successes", "success_rate", "eval_seed",
+                                           "perturbations", "per_episode")},
+            "kind": "oracle" if results.get("method") == "oracle" else "eval",
+            "id": RESULTS_FILE, "created": ""}
+
+
+def load_runs(run_dirs: list[Path]) -> Collection:
+    found = Collection()
+    for d in map(Path, run_dirs):
+        if (d / ERROR_FILE).is_file():
+            try:
+                found.failed.append((str(d), read_json(d / ERROR_FILE).get("error", "?")))
+            except RecordError as err:
+                found.failed.append((str(d), str(err)))
+            continue
+        if not (d / RESULTS_FILE).is_file():
+            found.skipped.append((str(d), f"no {RESULTS_FILE}: not a run directory"))
+            continue
+        try:
+            run = read_results(d)
+            records = eval_records(d)
+        except RecordError as err:
+            found.skipped.append((str(d), str(err)))
+            continue
+        if not records and "success_rate" in run:
+            records = [_legacy_record(run)]
+        if not records:
+            done = [k for k in ("demo", "collection", "training") if k in run]
+            found.skipped.append((str(d), f"not evaluated yet (has: {', '.join(done) or 'nothing'})"))
+            continue
+        latest: dict[tuple, dict] = {}
+        for record in records:  # oldest first: a later one with the same settings wins
+            key = (record.get("kind"), evaluation_label(record), record.get("eval_seed"),
+                   record.get("episodes"))
+            if key in latest:
+                found.hidden.append((str(d), latest[key]["id"]))
+            latest[key] = record
+        for record in latest.values():
+            method = "oracle" if record.get("kind") == "oracle" else run.get("collector", "?")
+            found.entries.append({
+                "task": run.get("task"), "method": method,
+                "network": (run.get("network") or "") if method != "oracle" else "-",
+                "head": (run.get("head") or "velocity") if method != "oracle" else "-",
+                "budget": run.get("budget") or "", "overrides": other_overrides(run),
+                "evaluation": evaluation_label(record), "eval_seed": record.get("eval_seed"),
+                "episodes": record["episodes"], "successes": record["successes"],
+                "success_rate": record["success_rate"], "seed": run.get("seed"),
+                "frames": (run.get("collection") or {}).get("frames"),
+                "run_dir": str(d), "record": record["id"]})
+            where = record["id"] if record["id"] == RESULTS_FILE else f"{EVALS_DIR}/{record['id']}"
+            found.shown.append((str(d), where, f"{method}, {evaluation_label(record)}, "
+                                f"test set {record.get('eval_seed')} x {record['episodes']}"))
+    return found
+
+
+def summary_rows(entries: list[dict]) -> list[dict]:
     groups: dict[tuple, list[dict]] = defaultdict(list)
-    for r in runs:
-        key = (r["task"], r["collector"], r.get("network") or "", r.get("head") or "velocity",
-               r.get("budget") or "", other_overrides(r))
-        groups[key].append(r)
+    for e in entries:
+        key = (e["task"], e["method"], e["network"], e["head"], e["budget"], e["overrides"],
+               e["evaluation"], e["eval_seed"] if e["eval_seed"] is not None else -1, e["episodes"])
+        groups[key].append(e)
     rows = []
-    for (task, collector, network, head, budget, other), members in sorted(groups.items()):
-        members.sort(key=lambda r: r["seed"])
-        rates = np.array([r["success_rate"] for r in members])
-        successes = sum(r["successes"] for r in members)
-        episodes = sum(r["episodes"] for r in members)
-        frames = [r.get("collection", {}).get("frames") for r in members]
+    for key, members in sorted(groups.items(), key=lambda kv: tuple(map(str, kv[0]))):
+        task, method, network, head, budget, other, evaluation, eval_seed, episodes = key
+        members.sort(key=lambda e: (e["seed"] is None, e["seed"]))
+        rates = np.array([e["success_rate"] for e in members])
+        successes = sum(e["successes"] for e in members)
+        total = sum(e["episodes"] for e in members)
+        frames = [e["frames"] for e in members]
+        clean = evaluation == "-" and method != "oracle"
         rows.append({
-            "task": task, "collector": collector, "network": network, "head": head,
-            "budget": budget, "overrides": other, "seeds": [r["seed"] for r in members],
-            "rates": rates.tolist(), "mean": float(rates.mean()), "std": float(rates.std()),
-            "wilson_95": wilson_interval(successes, episodes), "episodes": episodes,
+            "task": task, "method": method, "network": network, "head": head, "budget": budget,
+            "overrides": other, "evaluation": evaluation,
+            "test_set": f"{eval_seed if eval_seed != -1 else '?'} x {episodes}",
+            "seeds": [e["seed"] for e in members], "rates": rates.tolist(),
+            "mean": float(rates.mean()), "std": float(rates.std()),
+            "wilson_95": wilson_interval(successes, total), "episodes": total,
             "mean_frames": float(np.mean(frames)) if all(f is not None for f in frames) else None,
-            "paper": paper_success(collector, task)})
+            "paper": paper_success(method, task) if clean else None})
     return rows
 
 
 def markdown(rows: list[dict]) -> str:
-    lines = ["| task | collector | network | head | budget | overrides | seeds | success per "
-             "seed | mean | std | 95% CI (all episodes) | frames | paper |",
-             "|---|---|---|---|---|---|---|---|---:|---:|---|---:|---:|"]
+    lines = ["| task | method | network | head | budget | overrides | evaluation | test set | "
+             "seeds | success per seed | mean | std | 95% CI (all episodes) | frames | paper |",
+             "|---|---|---|---|---|---|---|---|---|---|---:|---:|---|---:|---:|"]
     for r in rows:
         per_seed = ", ".join(f"{x:.2f}" for x in r["rates"])
         low, high = r["wilson_95"]
         paper = "-" if r["paper"] is None else f"{r['paper']:.2f}"
         frames = "-" if r["mean_frames"] is None else f"{r['mean_frames']:.0f}"
-        lines.append(f"| {r['task']} | {r['collector']} | {r['network']} | {r['head']} | "
-                     f"{r['budget']} | {r['overrides'] or '-'} | "
-                     f"{', '.join(map(str, r['seeds']))} | {per_seed} | {r['mean']:.2f} | "
-                     f"{r['std']:.2f} | [{low:.2f}, {high:.2f}] | {frames} | {paper} |")
+        lines.append(f"| {r['task']} | {r['method']} | {r['network']} | {r['head']} | "
+                     f"{r['budget']} | {r['overrides'] or '-'} | {r['evaluation']} | "
+                     f"{r['test_set']} | {', '.join(map(str, r['seeds']))} | {per_seed} | "
+                     f"{r['mean']:.2f} | {r['std']:.2f} | [{low:.2f}, {high:.2f}] | {frames} | "
+                     f"{paper} |")
+    return "\n".join(lines)
+
+
+def notes(found: Collection) -> str:
+    """Which record every number comes from, and what was left out."""
+    lines = ["Evaluations shown:"] + [f"- {d}: {rec} ({why})" for d, rec, why in found.shown]
+    if found.hidden:
+        lines += ["Superseded by a later evaluation with the same settings (not shown):"]
+        lines += [f"- {d}: {EVALS_DIR}/{rec}" for d, rec in found.hidden]
+    if found.failed:
+        lines += ["Failed jobs:"] + [f"- {d}: {err}" for d, err in found.failed]
+    if found.skipped:
+        lines += ["Skipped:"] + [f"- {d}: {why}" for d, why in found.skipped]
     return "\n".join(lines)
 
 
 def write_csv(rows: list[dict], path: Path) -> None:
-    fields = ["task", "collector", "network", "head", "budget", "overrides", "seeds", "rates",
-              "mean", "std", "ci_low", "ci_high", "episodes", "mean_frames", "paper"]
+    fields = ["task", "method", "network", "head", "budget", "overrides", "evaluation",
+              "test_set", "seeds", "rates", "mean", "std", "ci_low", "ci_high", "episodes",
+              "mean_frames", "paper"]
     with open(path, "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=fields)
         writer.writeheader()
@@ -102,26 +202,38 @@ def write_csv(rows: list[dict], path: Path) -> None:
                              "ci_low": r["wilson_95"][0], "ci_high": r["wilson_95"][1]})
 
 
-def write_summary(run_dirs: list[Path], out_dir: Path) -> str:
-    """Write ``summary.md`` and ``summary.csv`` for ``run_dirs`` into ``out_dir``; returns
-    the markdown table."""
-    rows = summary_rows(load_runs(run_dirs))
-    table = markdown(rows)
+def render(found: Collection) -> str:
+    rows = summary_rows(found.entries)
+    table = markdown(rows) if rows else "(no evaluated runs)"
+    return f"{table}\n\n{notes(found)}"
+
+
+def write_summary(run_dirs: list[Path], out_dir: Path) -> tuple[str, Collection]:
+    """Write ``summary.md`` and ``summary.csv`` for ``run_dirs`` into ``out_dir``; returns the
+    markdown (table and notes) and what was found."""
+    found = load_runs(run_dirs)
+    text = render(found)
     out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "summary.md").write_text(table + "\n")
-    write_csv(rows, out_dir / "summary.csv")
-    return table
+    (out_dir / "summary.md").write_text(text + "\n")
+    write_csv(summary_rows(found.entries), out_dir / "summary.csv")
+    return text, found
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run_dirs", nargs="+", type=Path)
     parser.add_argument("--out", type=Path, default=None)
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     if args.out is not None:
-        print(write_summary(args.run_dirs, args.out))
+        text, found = write_summary(args.run_dirs, args.out)
     else:
-        print(markdown(summary_rows(load_runs(args.run_dirs))))
+        found = load_runs(args.run_dirs)
+        text = render(found)
+    if not found.entries and not found.failed:
+        print(f"srlab: error: no evaluated run among the {len(args.run_dirs)} directories "
+              f"given\n{notes(found)}", file=sys.stderr)
+        raise SystemExit(2)
+    print(text)
 
 
 if __name__ == "__main__":

@@ -1,13 +1,19 @@
 """Training: one Lightning module and Trainer for every network config, on the run's dataset.
 
-Checkpoints go to ``<run_dir>/checkpoints/``; an interrupted fit resumes from ``last.ckpt``;
-the finished networks are ``<run_dir>/policy.ckpt``.
+While training, ``<run_dir>/checkpoints/last.ckpt`` holds the state after the last finished
+epoch; an interrupted fit resumes from it and ends with the same weights as an uninterrupted
+one (every random draw of an epoch is keyed by the seed and the epoch, see
+:mod:`srlab.datamodule`). The finished networks are ``<run_dir>/policy.ckpt`` (weights and
+hyperparameters only); the resume checkpoint is then removed.
 """
 
 from __future__ import annotations
 
 import logging
+import shutil
+import sys
 import time
+import zipfile
 from pathlib import Path
 
 import lightning as L
@@ -20,7 +26,23 @@ from srlab.datamodule import SelfReplayDataModule
 from srlab.labels import velocity_limits
 
 log = logging.getLogger(__name__)
+# Lightning sets its loggers to INFO when imported (after Hydra configured logging) and then
+# reports devices and tips on every fit; srlab logs the device itself.
+for _name in ("lightning.pytorch", "lightning.fabric"):
+    logging.getLogger(_name).setLevel(logging.WARNING)
 POLICY_FILE = "policy.ckpt"
+RESUME_FILE = Path("checkpoints") / "last.ckpt"
+
+
+class CheckpointError(ValueError):
+    """A checkpoint file is truncated or not a checkpoint."""
+
+
+def check_checkpoint(path: Path) -> None:
+    """Refuse a truncated or foreign checkpoint in one line (torch checkpoints are zip files
+    whose directory sits at the end, so a cut-off file fails this at once)."""
+    if not zipfile.is_zipfile(path):
+        raise CheckpointError(f"{path}: corrupt checkpoint (not a complete torch file)")
 
 
 def make_logger(cfg: Config, run_dir: Path):
@@ -29,6 +51,12 @@ def make_logger(cfg: Config, run_dir: Path):
         return None
     kwargs = dict(cfg.logger.kwargs)
     if cfg.logger.name == "wandb":
+        import wandb
+
+        # wandb's own console lines (a deprecation notice, a run summary after the results
+        # table) say nothing offline; srlab prints where the run is (srlab.app.finish_logger).
+        wandb.setup(wandb.Settings(silent=True,
+                                   mode="offline" if kwargs.get("offline") else "online"))
         kwargs.setdefault("name", f"{cfg.task.name}-{cfg.collector.name}-s{cfg.seed}")
     return get_class(cfg.logger._target_)(save_dir=str(run_dir), **kwargs)
 
@@ -66,23 +94,36 @@ def train(cfg: Config, run_dir: Path, num_stages: int, logger=None) -> dict:
         (cfg.task.reached_position, cfg.task.reached_yaw_deg), cfg.budget.batch_size, cfg.seed,
         cfg.network.val_fraction, cfg.network.shuffle_others)
     module = build_module(cfg, num_stages)
-    ckpt_dir = run_dir / "checkpoints"
-    # Keeps last.ckpt (and the newest epoch) so an interrupted fit resumes where it stopped.
-    checkpoint = ModelCheckpoint(dirpath=ckpt_dir, save_last=True, every_n_epochs=1)
+    resume = run_dir / RESUME_FILE
+    # One file, last.ckpt, replaced after every epoch: enough to resume, and one copy on disk.
+    checkpoint = ModelCheckpoint(dirpath=resume.parent, filename=resume.stem, save_top_k=1,
+                                 enable_version_counter=False, every_n_epochs=1)
     trainer = L.Trainer(
         max_epochs=cfg.budget.epochs, logger=logger if logger is not None else False,
         callbacks=[checkpoint, KeypointFigure(run_dir / "figures")],
         deterministic=True, accelerator="auto", devices=1, default_root_dir=str(run_dir),
-        log_every_n_steps=10, enable_model_summary=False, num_sanity_val_steps=0)
-    resume = ckpt_dir / "last.ckpt"
+        log_every_n_steps=10, enable_model_summary=False, num_sanity_val_steps=0,
+        # A bar on a terminal; in a log file its redraws would be thousands of lines.
+        enable_progress_bar=sys.stderr.isatty())
+    if resume.exists():
+        check_checkpoint(resume)
+        log.info("training resumes from %s", resume)
     start = time.perf_counter()
-    trainer.fit(module, datamodule=datamodule, ckpt_path=str(resume) if resume.exists() else None)
+    try:
+        trainer.fit(module, datamodule=datamodule,
+                    ckpt_path=str(resume) if resume.exists() else None)
+    except SystemExit:
+        # Lightning turns Ctrl-C into sys.exit(1) after its own shutdown; it is an interrupt.
+        if trainer.interrupted:
+            raise KeyboardInterrupt from None
+        raise
     seconds = time.perf_counter() - start
-    trainer.save_checkpoint(run_dir / POLICY_FILE)
+    trainer.save_checkpoint(run_dir / POLICY_FILE, weights_only=True)
+    shutil.rmtree(resume.parent, ignore_errors=True)
     metrics = {k: float(v) for k, v in trainer.callback_metrics.items()}
     samples = len(datamodule.train_set) * cfg.budget.epochs
-    log.info("trained %d epochs on %d frames in %.0f s", cfg.budget.epochs,
-             len(datamodule.train_set), seconds)
+    log.info("trained %d epochs on %d frames (%s) in %.0f s", cfg.budget.epochs,
+             len(datamodule.train_set), trainer.strategy.root_device, seconds)
     return {"epochs": cfg.budget.epochs, "train_frames": len(datamodule.train_set),
             "val_frames": len(datamodule.val_set), "seconds": seconds,
             "samples_per_second": samples / seconds if seconds > 0 else None,
@@ -91,6 +132,12 @@ def train(cfg: Config, run_dir: Path, num_stages: int, logger=None) -> dict:
 
 def load_policy(cfg: Config, run_dir: Path):
     path = run_dir / POLICY_FILE
-    module = network_class(cfg).load_from_checkpoint(path, map_location="cpu")
+    check_checkpoint(path)
+    try:
+        module = network_class(cfg).load_from_checkpoint(path, map_location="cpu",
+                                                         weights_only=False)
+    except (RuntimeError, KeyError, EOFError, OSError, ValueError) as err:
+        raise CheckpointError(f"{path}: unreadable checkpoint ({str(err).splitlines()[0]})") \
+            from None
     module.eval()
     return module

@@ -41,7 +41,8 @@ def test_smoke_main_job_writes_complete_results(tmp_path):
         for a in episode["alignments"]:
             assert a["position_error_mm"] >= 0 and a["yaw_error_deg"] >= 0
     assert (tmp_path / "policy.ckpt").is_file()
-    assert list((tmp_path / "videos").glob("*.gif"))
+    assert r["main_evaluation"] == "000"
+    assert list((tmp_path / "evals" / "000" / "videos").glob("*.gif"))
     assert list((tmp_path / "figures").glob("keypoints_*.png"))
     assert "| cup | active |" in result.stdout
 

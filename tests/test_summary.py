@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from srlab.summary import load_runs, markdown, summary_rows
+from srlab.summary import load_runs, markdown, notes, summary_rows
 
 
 def _run(path, task, seed, successes, episodes=20):
@@ -12,22 +12,22 @@ def _run(path, task, seed, successes, episodes=20):
     (path / "results.json").write_text(json.dumps({
         "task": task, "collector": "random", "network": "dsae", "budget": "default",
         "seed": seed, "method": "self_replay_random", "successes": successes,
-        "episodes": episodes, "success_rate": successes / episodes}))
+        "episodes": episodes, "success_rate": successes / episodes, "eval_seed": 1000}))
     return path
 
 
 def test_summary_over_seeds(tmp_path):
     dirs = [_run(tmp_path / f"cup{s}", "cup", s, k) for s, k in [(0, 20), (1, 16), (2, 18)]]
     dirs.append(_run(tmp_path / "stack0", "stack", 0, 10))
-    rows = summary_rows(load_runs(dirs))
+    rows = summary_rows(load_runs(dirs).entries)
     cup = next(r for r in rows if r["task"] == "cup")
     assert cup["seeds"] == [0, 1, 2] and cup["episodes"] == 60
     assert cup["mean"] == pytest.approx(0.9) and cup["std"] == pytest.approx(0.0816, abs=1e-3)
     assert cup["wilson_95"][0] < 0.9 < cup["wilson_95"][1]
     assert cup["paper"] == pytest.approx(0.83)
     table = markdown(rows)
-    assert ("| cup | random | dsae | velocity | default | - | 0, 1, 2 | 1.00, 0.80, 0.90 | 0.90 |"
-            in table)
+    assert ("| cup | random | dsae | velocity | default | - | - | 1000 x 20 | 0, 1, 2 | 1.00, 0.80, "
+            "0.90 | 0.90 |" in table)
 
 
 def test_summary_groups_by_the_other_overrides(tmp_path):
@@ -39,7 +39,34 @@ def test_summary_groups_by_the_other_overrides(tmp_path):
             r["overrides"] = [f"network.shuffle_others={value}", f"seed={seed}", "task=cup"]
             (path / "results.json").write_text(json.dumps(r))
             dirs.append(path)
-    rows = summary_rows(load_runs(dirs))
+    rows = summary_rows(load_runs(dirs).entries)
     assert [r["overrides"] for r in rows] == ["network.shuffle_others=0", "network.shuffle_others=0.8"]
     assert [r["seeds"] for r in rows] == [[0, 1], [0, 1]]
     assert [r["mean"] for r in rows] == [0.5, 0.9]
+
+
+def _record(run_dir, number, successes, episodes=20, **settings):
+    path = run_dir / "evals" / f"{number:03d}"
+    path.mkdir(parents=True)
+    (path / "record.json").write_text(json.dumps({
+        "kind": "eval", "episodes": episodes, "successes": successes, "eval_seed": 1000,
+        "success_rate": successes / episodes, "controller": {},
+        "perturbations": {"distractors": 0, "lighting_moved": False, "disturbance": False,
+                          **settings}}))
+
+
+def test_summary_reads_every_evaluation_record_and_names_the_one_behind_each_number(tmp_path):
+    runs = [_run(tmp_path / f"cup{s}", "cup", s, 0) for s in (0, 1)]
+    for run, k in zip(runs, (20, 18)):
+        _record(run, 0, k)  # the main evaluation (results.json's own numbers are not used)
+        _record(run, 1, k - 4, distractors=4)
+    _record(runs[0], 2, 19)  # a re-evaluation with the same settings: it supersedes 000
+    found = load_runs(runs)
+    rows = summary_rows(found.entries)
+    assert [(r["evaluation"], r["rates"]) for r in rows] == [("-", [0.95, 0.9]),
+                                                             ("distractors=4", [0.8, 0.7])]
+    assert rows[0]["paper"] == pytest.approx(0.83) and rows[1]["paper"] is None
+    text = notes(found)
+    assert f"{runs[0]}: evals/002 (random, -, test set 1000 x 20)" in text
+    assert f"{runs[0]}: evals/001 (random, distractors=4, test set 1000 x 20)" in text
+    assert f"Superseded by a later evaluation with the same settings (not shown):\n- {runs[0]}: evals/000" in text
