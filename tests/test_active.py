@@ -1,15 +1,21 @@
-"""Active Self-Replay: the cross-entropy search, the delta_err stop rule, the pose head, and
-the multirun summary."""
+"""Active Self-Replay: the cross-entropy search and where it sends the robot, the delta_err
+stop rule, equal frame budgets for both collectors, the pose head, and the multirun summary."""
 
+import csv
 import json
 
 import numpy as np
+import pytest
+import torch
 
 from srlab.active import ActiveCollector, CrossEntropySearch, maximise, nearest_first
+from srlab.collect import RandomCollector
 from srlab.dataset import TrajectoryStore
+from srlab.geometry import wrap_angle
 from srlab.npzio import read_npz
 from srlab.operator import ScriptedOperator
 from srlab.seeding import demo_rng
+from srlab.train import load_policy
 
 from conftest import run_srlab, typed_config
 
@@ -95,8 +101,19 @@ def test_pose_head_trains_and_runs_end_to_end_on_the_smoke_budget(tmp_path):
     result = run_srlab("budget=smoke", "head=pose", "logger=none", f"hydra.run.dir={tmp_path}")
     assert result.returncode == 0, result.stderr[-2000:]
     r = json.loads((tmp_path / "results.json").read_text())
-    assert r["head"] == "pose" and r["episodes"] == 2
-    assert "reach_loss" in " ".join(r["training"]["final_metrics"])
+    assert r["episodes"] == 2 and len(r["per_episode"]) == 2
+    # The trained networks are a pose head: no reached classifiers, a relative pose out.
+    policy = load_policy(typed_config("budget=smoke", "head=pose"), tmp_path)
+    assert policy.head == "pose"
+    assert set(policy.heads) == {"stage", "reach_0", "reach_1"}
+    assert not any(name.startswith("reached_") for name in policy.encoders)
+    with torch.no_grad():
+        out = policy(torch.zeros(3, 3, 64, 64))
+    assert out["relative_pose"].shape == (3, 2, 4)
+    # Its action and reached test are derived from that pose, not learnt apart.
+    torch.testing.assert_close(out["action"], policy.action_from_pose(out["relative_pose"]))
+    torch.testing.assert_close(out["reached_logits"],
+                               policy.reached_logit_from_pose(out["relative_pose"]))
 
 
 def test_multirun_writes_one_summary_table(tmp_path):
@@ -105,8 +122,9 @@ def test_multirun_writes_one_summary_table(tmp_path):
     assert result.returncode == 0, result.stderr[-2000:]
     table = (tmp_path / "summary.md").read_text()
     assert "| cup | active |" in table and "| cup | random |" in table
-    rows = (tmp_path / "summary.csv").read_text().splitlines()
-    assert len(rows) == 3 and rows[1].split(",")[6] in ("0 1", '"0 1"')
+    with open(tmp_path / "summary.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 2 and [row["seeds"] for row in rows] == ["0 1", "0 1"]
 
 
 class _Constant:
@@ -173,3 +191,109 @@ def test_shuffled_views_expose_a_network_that_leans_on_the_other_objects(world, 
     collector.model = _Constant([[0.0, 0.0, -1.0, 0.0]], 0.0)
     np.testing.assert_allclose(collector.errors(images, poses, 0, segments,
                                                 np.random.default_rng(0)), plain)
+
+
+class _StandInCollector(ActiveCollector):
+    """The active collector with stand-in networks that err most around one start pose,
+    ``PEAK`` (an offset from the bottleneck), and less the further a pose is from it: nothing
+    is trained, and the error of a visited candidate is this function of the pose the robot
+    reached there. Keeps every set of candidates it visited: their poses and errors."""
+
+    PEAK = np.array([0.15, -0.10, 0.08, 0.6])  # where random starts seldom are
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.visited = []  # per visit: (poses (n, 4), errors (n,))
+
+    def train_round(self, stage, round_):
+        return {}
+
+    def offsets(self, poses, stage):
+        offsets = poses - self.demo.bottleneck_poses[stage]
+        offsets[:, 3] = wrap_angle(offsets[:, 3])
+        return offsets
+
+    def errors(self, images, poses, stage, segments=None, rng=None):
+        low, high = self.box(stage)
+        scaled = (self.offsets(poses, stage) - self.PEAK) / (0.3 * (high - low))
+        return np.exp(-0.5 * (scaled ** 2).sum(axis=1))
+
+    def _visit_by_returns(self, j, state, offsets, others):
+        visited, errors = super()._visit_by_returns(j, state, offsets, others)
+        self.visited.append((np.array([self.to_pose(j, o) for o in offsets[visited]]), errors))
+        return visited, errors
+
+    def _visit(self, j, state, poses, others, max_frames, rng):
+        visited, errors = super()._visit(j, state, poses, others, max_frames, rng)
+        self.visited.append((np.array([poses[k] for k in visited]), errors))
+        return visited, errors
+
+
+def _stand_in(world, root, *overrides):
+    cfg = typed_config("task=stack", "task.stages=1", "budget=smoke", "collector=active",
+                       "collector.random_cycles=2", "collector.max_rounds=1",
+                       "collector.error_threshold=0", "collector.frames_per_stage=100000",
+                       *overrides)
+    _, task, robot = world("task=stack", "task.stages=1")
+    demo = ScriptedOperator(task, robot).demonstrate(task.sample_placement(demo_rng(0)))
+    collector = _StandInCollector.from_config(cfg, task, robot, demo, TrajectoryStore(root))
+    return collector, collector.run()
+
+
+def test_the_search_visits_starts_where_the_networks_err_more_than_at_random_ones(world, tmp_path):
+    collector, _ = _stand_in(world, tmp_path, "collector.population=6", "collector.elites=2",
+                             "collector.iterations=3")
+    assert [len(errors) for _, errors in collector.visited] == [6, 6, 6]
+    (_, first), _, (_, last) = collector.visited
+    # The first population is drawn as random starts are (near and far); the search's last
+    # one, drawn around the worst so far, errs more.
+    assert last.mean() > 1.5 * first.mean()
+    assert np.sort(np.concatenate([e for _, e in collector.visited[1:]]))[-1] > first.max()
+    # Each candidate was visited: one recorded return from each, after the 2 random ones.
+    assert len(collector.store.files()) == 2 + 18
+
+
+def test_a_tour_returns_from_its_worst_candidates(world, tmp_path):
+    collector, summary = _stand_in(world, tmp_path, "collector.visits=tour",
+                                   "collector.population=6", "collector.elites=2",
+                                   "collector.iterations=1", "collector.returns_per_round=2")
+    [(poses, errors)] = collector.visited
+    assert len(poses) == 6
+    worst = set(np.argsort(errors)[-2:])
+    starts = [collector.store.read(path)["poses"][0] for _, _, path in collector.store.files()
+              if read_npz(path)[1].get("kind") == "active_return"]
+    assert len(starts) == 2 and summary["rounds"][0]["returns"] == 2
+    returned_from = set()
+    for start in starts:
+        gap = np.linalg.norm(poses[:, :3] - start[:3], axis=1)
+        k = int(np.argmin(gap))
+        assert gap[k] < 0.002 and abs(wrap_angle(poses[k, 3] - start[3])) < 0.01
+        returned_from.add(k)
+    assert returned_from == worst
+
+
+def _frames_per_file(store, stage):
+    return [read_npz(path)[1]["frames"] for j, _, path in store.files() if j == stage]
+
+
+@pytest.mark.parametrize("collector_name", ["random", "active"])
+def test_both_collectors_spend_the_same_frame_budget_per_stage(world, tmp_path, collector_name):
+    """collector.frames_per_stage=N: at least N frames per stage, and the last trajectory is
+    the one that reached N (the active collector's delta_err stop is off here: it may stop
+    earlier by design)."""
+    budget = 300
+    overrides = ["task=cup", "budget=smoke", f"collector={collector_name}",
+                 f"collector.frames_per_stage={budget}"]
+    if collector_name == "active":
+        overrides += ["collector.population=3", "collector.elites=2", "collector.iterations=1",
+                      "collector.error_threshold=0", "collector.epochs_per_round=1"]
+    cfg = typed_config(*overrides)
+    _, task, robot = world("task=cup")
+    demo = ScriptedOperator(task, robot).demonstrate(task.sample_placement(demo_rng(0)))
+    store = TrajectoryStore(tmp_path)
+    cls = ActiveCollector if collector_name == "active" else RandomCollector
+    summary = cls.from_config(cfg, task, robot, demo, store).run()
+    for stage in range(task.num_stages):
+        frames = _frames_per_file(store, stage)
+        assert sum(frames) == summary["sizes"][stage]["frames"] >= budget, stage
+        assert sum(frames) - frames[-1] < budget, stage

@@ -1,12 +1,16 @@
-"""Labels from poses, the other-object shuffle, and the controller's decision rule."""
+"""Labels from poses, the other-object shuffle, the train/validation split, and the
+controller's decision rule."""
 
 import numpy as np
 
+from srlab.app import make_controller
 from srlab.config import LabelConfig
 from srlab.controller import SelfReplayController
-from srlab.datamodule import FrameDataset, shuffle_others
-from srlab.dataset import Frames
+from srlab.datamodule import FrameDataset, SelfReplayDataModule, shuffle_others
+from srlab.dataset import Frames, TrajectoryStore
 from srlab.labels import reach_action, reach_velocity, reached, relative_bottleneck
+
+from conftest import typed_config
 
 LIMITS = np.array([0.1, 0.1, 0.1, 0.8])
 
@@ -63,6 +67,33 @@ def test_the_stage_network_sees_frames_unaugmented():
         np.testing.assert_array_equal(item["stage_image"].numpy(), images[0])
 
 
+def test_train_and_validation_split_by_trajectory_never_by_frame(tmp_path):
+    """Frames of one return are nearly the same image; split by frame, validation would
+    score frames the networks trained on next to."""
+    store = TrajectoryStore(tmp_path / "dataset")
+    rng = np.random.default_rng(0)
+    lengths = {}
+    for stage in range(2):
+        for k in range(10):
+            t = len(lengths)  # every pixel of a frame holds its trajectory's number
+            n = int(rng.integers(3, 12))
+            lengths[t] = n
+            poses = np.zeros((n, 4))
+            poses[:, 0] = np.linspace(0.1, 0.0, n)
+            store.write(stage, k, np.full((n, 8, 8, 3), t, np.uint8), poses, np.zeros(4),
+                        np.zeros((n, 8, 8), np.uint8))
+    data = SelfReplayDataModule(tmp_path / "dataset", LabelConfig(), LIMITS, (0.005, 10),
+                                batch_size=4, seed=0, val_fraction=0.3)
+    data.setup()
+    train = data.train_set.images[:, 0, 0, 0].numpy()
+    val = data.val_set.images[:, 0, 0, 0].numpy()
+    assert set(train).isdisjoint(val)
+    assert len(set(val)) == 6 and len(set(train)) == 14  # 30% of 20 trajectories
+    for t in range(len(lengths)):  # each trajectory whole on its side
+        assert (train == t).sum() + (val == t).sum() == lengths[t]
+        assert (train == t).sum() in (0, lengths[t])
+
+
 class _Policy:
     def __init__(self, stage_probs, action, reached_prob):
         self.out = {"stage_probs": np.array([stage_probs]), "action": np.array([action]),
@@ -105,3 +136,36 @@ def test_stage_gate_allows_no_stage_beyond_the_next_unreplayed_one():
     ungated = SelfReplayController(policy, _Demo(), LIMITS, 0.5)
     assert ungated.decide(image).stage == 1
 
+
+
+# -- the controller as a run's config builds it (srlab.app.make_controller) ---------------------
+def _controller(policy, *overrides):
+    return make_controller(typed_config("task=cup", *overrides), policy, _Demo())
+
+
+def test_stage_gate_from_the_config_reaches_the_controller():
+    image = np.zeros((64, 64, 3), np.uint8)
+    later = _Policy([0.2, 0.8], [[0.0] * 4, [0.0] * 4], [0.0, 0.0])  # favours stage 1
+    assert _controller(later).decide(image).stage == 0  # network.stage_gate defaults on
+    assert _controller(later, "network.stage_gate=true").decide(image).stage == 0
+    assert _controller(later, "network.stage_gate=false").decide(image).stage == 1
+
+
+def test_reached_agreement_and_threshold_from_the_config_reach_the_controller():
+    image = np.zeros((64, 64, 3), np.uint8)
+    # r_0 says "there" (0.9); pi_0's command says how far: at full speed at least 2 cm
+    # (0.1 m/s over gain 5), at 0.1 of it 2 mm. cup's reached_position is 6 mm.
+    far = _Policy([1.0, 0.0], [[1.0, 0, 0, 0], [0.0] * 4], [0.9, 0.0])
+    near = _Policy([1.0, 0.0], [[0.1, 0, 0, 0], [0.0] * 4], [0.9, 0.0])
+    # Default agreement 2 x 6 mm = 12 mm: the near one fires, the far one does not.
+    assert _controller(near).decide(image).reached
+    assert not _controller(far).decide(image).reached
+    # 0: the classifier alone decides, as in the paper.
+    assert _controller(far, "network.reached_agreement=0").decide(image).reached
+    # 0.25 x 6 mm = 1.5 mm: closer than the near one's 2 mm.
+    assert not _controller(near, "network.reached_agreement=0.25").decide(image).reached
+    # The agreement distance is read against the label gain: at gain 10, 1 mm.
+    assert _controller(near, "network.reached_agreement=0.25",
+                       "labels.gain_linear=10").decide(image).reached
+    # And the classifier's own threshold.
+    assert not _controller(near, "network.reached_threshold=0.95").decide(image).reached

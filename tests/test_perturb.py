@@ -7,6 +7,8 @@ import pytest
 
 from srlab.build import make_robot
 from srlab.config import group_options
+from srlab.evaluate import evaluate
+from srlab.results import disturbance_summary
 from srlab.geometry import compose
 from srlab.operator import ScriptedOperator
 from srlab.perturb import (DISTRACTOR_COLOURS, DISTRACTOR_PREFIX, DISTRACTOR_SHAPES,
@@ -14,6 +16,7 @@ from srlab.perturb import (DISTRACTOR_COLOURS, DISTRACTOR_PREFIX, DISTRACTOR_SHA
 from srlab.seeding import demo_rng, eval_rng, generator
 
 from conftest import run_srlab, typed_config
+from test_evaluation import TrueBottleneckController, scripted_demo
 
 
 def _perturbed(world, *overrides):
@@ -34,10 +37,13 @@ def test_distractors_join_the_scene_apart_from_the_task_objects(world, task_name
         names = [f"{DISTRACTOR_PREFIX}{i}" for i in range(4)]
         assert set(placement) == set(same) | set(names)
         robot.reset(placement)
-        for name in names:
+        # Footprints apart: neither a task object's nor another distractor's disc is touched.
+        footprints = [(robot.body_pose(o.body)[:2], o.radius, o.body) for o in task.objects]
+        for name, shape in zip(names, perturb.shapes):
             xy = robot.body_pose(name)[:2]
-            for o in task.objects:
-                assert np.linalg.norm(xy - robot.body_pose(o.body)[:2]) > o.radius
+            for centre, radius, other in footprints:
+                assert np.linalg.norm(xy - centre) >= radius + shape.radius, (name, other)
+            footprints.append((xy, shape.radius, name))
         for _ in range(10):
             robot.step(np.zeros(5))
         assert robot.warnings() == {}
@@ -104,16 +110,57 @@ def test_disturbance_undoes_a_completed_stage_once(world, task_name):
     assert _do_stage(robot, task, demo, j, disturbance) is None
 
 
-def test_perturbed_evaluation_runs_end_to_end(tmp_path):
+def test_perturbed_evaluation_runs_from_the_command_line_and_records_each_disturbance(tmp_path):
     common = ("budget=smoke", "logger=none", f"hydra.run.dir={tmp_path}", "eval.videos=1")
     assert run_srlab(*common).returncode == 0
     result = run_srlab("phase=eval", *common, "eval.distractors=3", "eval.lighting.moved=true",
                        "eval.disturbance=true")
     assert result.returncode == 0, result.stderr[-2000:]
-    r = json.loads((tmp_path / "results.json").read_text())
-    assert r["perturbations"]["distractors"] == 3 and r["perturbations"]["lighting_moved"]
-    assert {"disturbed_episodes", "recovered"} <= set(r["perturbations"])
-    assert all("disturbance" in e for e in r["per_episode"])
+    # Wherever the run keeps its evaluation records, one holds the perturbed evaluation's
+    # episodes, each with what its disturbance did.
+    perturbed = []
+    for path in tmp_path.rglob("*.json"):
+        record = json.loads(path.read_text())
+        episodes = record.get("per_episode") if isinstance(record, dict) else None
+        if episodes and all("disturbance" in e for e in episodes):
+            perturbed.append(episodes)
+    assert perturbed and all(len(episodes) == 2 for episodes in perturbed)
+
+
+def _disturbed_evaluation(world, episodes, **controller):
+    cfg, task, robot = world("task=cup", "eval.disturbance=true")
+    demo = scripted_demo(task, robot)
+    perturbations = Perturbations(cfg.eval, task, robot)
+    records = evaluate(task, robot, TrueBottleneckController(task, robot, demo, **controller),
+                       episodes, cfg.eval.seed, 500, perturbations=perturbations)
+    disturbed = [r for r in records if r["disturbance"]]
+    return records, disturbed, disturbance_summary(records)
+
+
+def test_a_disturbance_fires_after_a_completed_stage_and_recovered_counts_its_successes(world):
+    """cup's first stage (the grasp) is the only one before the last: the disturbance drops
+    the cup after it, in every episode where it completed; a controller that reads the stage
+    from the scene grasps it again and succeeds, so recovered = disturbed."""
+    records, disturbed, recovered = _disturbed_evaluation(world, 3, idle_episodes={1})
+    assert [r["disturbance"] is not None for r in records] == [True, False, True]
+    idle = records[1]
+    assert idle["stages_completed"] == 0 and not idle["success"] and idle["alignments"] == []
+    for r in disturbed:
+        fired = r["disturbance"]
+        assert fired["after_stage"] == 0 and fired["progress_after"] == 0 and "cup" in fired["objects"]
+        # The grasp was replayed again after the drop, then the place.
+        assert [a["stage"] for a in r["alignments"]] == [0, 0, 1]
+        assert fired["step"] < r["alignments"][1]["step"]
+    assert len(disturbed) == 2 and all(r["success"] for r in disturbed)
+    assert recovered == {"disturbed_episodes": 2, "recovered": 2}
+
+
+def test_a_controller_blind_to_the_disturbance_is_disturbed_but_not_recovered(world):
+    records, disturbed, recovered = _disturbed_evaluation(world, 2, follow_scene=False)
+    assert len(disturbed) == 2 and recovered == {"disturbed_episodes": 2, "recovered": 0}
+    for r in records:
+        assert [a["stage"] for a in r["alignments"]] == [0, 1]  # placed an empty grip
+        assert r["end"] == "done" and not r["success"]
 
 
 def test_bad_distractor_count_is_one_line():

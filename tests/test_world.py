@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from srlab.config import group_options
-from srlab.geometry import compose, relative
+from srlab.geometry import compose, relative, world_to_gripper, wrap_angle
 
 TASKS = group_options("task")
 
@@ -23,18 +23,70 @@ def test_scene_steps_two_seconds_of_random_actions_cleanly(world, task_name):
     assert robot.warnings() == {}
 
 
+def _push(robot, direction, steps):
+    """Command ``direction`` (world frame, far beyond the limits) for ``steps`` control steps;
+    returns the TCP positions and targets after each step."""
+    poses, targets = [], []
+    for _ in range(steps):
+        velocity = world_to_gripper(np.asarray(direction, float), robot.pose()[3])
+        robot.step(np.append(velocity, 0.0))
+        poses.append(robot.pose())
+        targets.append(robot.target.copy())
+    return np.array(poses), np.array(targets)
+
+
 @pytest.mark.parametrize("task_name", TASKS)
-def test_workspace_and_velocity_limits_are_enforced_by_the_backend(world, task_name):
+def test_workspace_box_holds_on_all_six_faces(world, task_name):
+    cfg, task, robot = world(f"task={task_name}")
+    low, high = np.array(cfg.robot.workspace_low), np.array(cfg.robot.workspace_high)
+    robot.reset(task.sample_placement(np.random.default_rng(1)))
+    speed = cfg.robot.max_linear_speed / cfg.robot.control_hz  # m per control step
+    # Faces in an order that keeps the gripper clear of the objects: up, out to a corner
+    # beyond the placement area, down there, then the far faces of x and y.
+    faces = [(2, +1), (0, +1), (1, +1), (2, -1), (2, +1), (0, -1), (1, -1)]
+    for axis, sign in faces:
+        here = robot.pose()[axis]
+        bound = high[axis] if sign > 0 else low[axis]
+        steps = int(np.ceil(abs(bound - here) / speed)) + 20
+        direction = np.zeros(4)
+        direction[axis] = 10.0 * sign
+        poses, targets = _push(robot, direction, steps)
+        name = f"{'xyz'[axis]} {'high' if sign > 0 else 'low'}"
+        # (The lag limit may leave the target where the TCP overshot: a nanometre.)
+        assert (targets[:, :3] >= low - 1e-8).all() and (targets[:, :3] <= high + 1e-8).all(), name
+        assert (poses[:, :3] >= low - 1e-3).all() and (poses[:, :3] <= high + 1e-3).all(), name
+        # Pushed against the face, the target sits on it and the TCP comes to it.
+        assert targets[-1, axis] == pytest.approx(bound, abs=1e-8), name
+        assert poses[-1, axis] == pytest.approx(bound, abs=1e-3), name
+    assert robot.warnings() == {}
+
+
+@pytest.mark.parametrize("task_name", TASKS)
+def test_velocity_limits_are_enforced_by_the_backend(world, task_name):
     cfg, task, robot = world(f"task={task_name}")
     robot.reset(task.sample_placement(np.random.default_rng(1)))
-    start = robot.pose()
-    robot.step(np.array([10.0, 0, 0, 10.0, 0]))  # far beyond both limits
-    moved = robot.target - start
-    assert np.linalg.norm(moved[:3]) <= cfg.robot.max_linear_speed / cfg.robot.control_hz + 1e-9
-    assert abs(moved[3]) <= cfg.robot.max_yaw_rate / cfg.robot.control_hz + 1e-9
-    for _ in range(200):
-        robot.step(np.array([0, 0, 1.0, 0, 0]))
-    assert robot.pose()[2] <= cfg.robot.workspace_high[2] + 1e-3
+    dt = 1.0 / cfg.robot.control_hz
+    linear, yaw = cfg.robot.max_linear_speed * dt, cfg.robot.max_yaw_rate * dt
+    before = robot.target.copy()
+    # Up and sideways at 10 m/s on every axis and 10 rad/s: the linear limit is on the
+    # norm (not per axis) and the direction is kept.
+    _, targets = _push(robot, [10.0, 10.0, 10.0, 10.0], 15)
+    steps = np.diff(np.vstack([before, targets]), axis=0)
+    steps[:, 3] = wrap_angle(steps[:, 3])
+    norms = np.linalg.norm(steps[:, :3], axis=1)
+    assert (norms <= linear + 1e-9).all()
+    # From rest the first step is the full limit; later ones keep near it (the lag limit,
+    # which stops a blocked gripper from winding up, takes a few per cent off).
+    assert norms[0] == pytest.approx(linear, rel=1e-9)
+    assert (norms > 0.9 * linear).all()
+    np.testing.assert_allclose(steps[:, :3] / norms[:, None], 1 / np.sqrt(3), rtol=1e-3)
+    assert (np.abs(steps[:, 3]) <= yaw + 1e-9).all()
+    np.testing.assert_allclose(steps[:, 3], yaw, rtol=1e-6)
+    # The gripper itself moves no faster than its target.
+    poses = np.array([robot.pose()])
+    more, _ = _push(robot, [-10.0, -10.0, 0.0, -10.0], 10)
+    moved = np.linalg.norm(np.diff(np.vstack([poses, more]), axis=0)[:, :3], axis=1)
+    assert (moved <= linear * 1.05).all(), moved.max() / linear
 
 
 def _grasp_and_lift(robot, task):
