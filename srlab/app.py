@@ -24,6 +24,7 @@ from omegaconf import OmegaConf
 from tqdm.auto import tqdm
 from tqdm.contrib.logging import logging_redirect_tqdm
 
+from srlab.attribution import OracleParts, failure_counts
 from srlab.build import make_robot, make_task
 from srlab.config import Config, compose_config, validate
 from srlab.controller import SelfReplayController
@@ -220,13 +221,14 @@ def eval_settings(cfg: Config, record: dict) -> dict:
     controller = {key: value for key, value in _flat(config_dict(cfg)).items()
                   if key.startswith("network.") and _is_test_time(key) and key in old
                   and old[key] != value}
-    return {"perturbations": perturbations, "controller": controller}
+    return {"perturbations": perturbations, "controller": controller,
+            "oracle_parts": list(cfg.eval.oracle)}
 
 
 def is_clean(settings: dict) -> bool:
     p = settings["perturbations"]
     return not (p["distractors"] or p["lighting_moved"] or p["disturbance"]
-                or settings["controller"])
+                or settings["controller"] or settings["oracle_parts"])
 
 
 def phase_eval(cfg: Config, task, robot, run_dir: Path, demo: Demo, logger, record: dict,
@@ -236,6 +238,10 @@ def phase_eval(cfg: Config, task, robot, run_dir: Path, demo: Demo, logger, reco
     policy = load_policy(cfg, run_dir)
     controller = make_controller(cfg, policy, demo)
     robot, perturbations = eval_robot(cfg, task, robot)
+    if cfg.eval.oracle:
+        controller = OracleParts(controller, cfg.eval.oracle, task, robot, cfg.labels,
+                                 velocity_limits(cfg.robot.max_linear_speed,
+                                                 cfg.robot.max_yaw_rate))
     max_steps = min(cfg.task.max_episode_steps, cfg.budget.max_episode_steps or 10**9)
     with tqdm(total=cfg.eval.episodes, desc=f"eval {task.name}", unit="episode",
               dynamic_ncols=True, disable=None) as bar:
@@ -255,8 +261,9 @@ def phase_eval(cfg: Config, task, robot, run_dir: Path, demo: Demo, logger, reco
     if cfg.eval.disturbance:
         perturbed.update(disturbance_summary(records))
     return {**summary, "kind": "eval", "per_episode": records, "perturbations": perturbed,
-            "controller": settings["controller"], "clean": is_clean(settings),
-            "max_episode_steps": max_steps}
+            "controller": settings["controller"], "oracle_parts": settings["oracle_parts"],
+            "clean": is_clean(settings), "max_episode_steps": max_steps,
+            "first_failures": failure_counts(records)}
 
 
 def phase_oracle(cfg: Config, task, robot, demo: Demo) -> dict:

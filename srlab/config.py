@@ -23,6 +23,8 @@ TASKS_DIR = REPO_ROOT / "tasks"
 # Half extents (m) of the table top in tasks/common/world.xml, centred on the origin.
 TABLE_HALF_EXTENTS = (0.70, 0.60)
 PHASES = ("all", "demo", "collect", "train", "eval", "oracle")
+# The learned parts of the test-time controller that eval.oracle can replace by ground truth.
+ORACLE_PARTS = ("stage", "reach", "reached")
 
 
 class ConfigError(ValueError):
@@ -396,8 +398,14 @@ class EvalConfig:
     distractors: int = 0
     lighting: LightingConfig = field(default_factory=LightingConfig)
     disturbance: bool = False
+    # Diagnosis only: learned parts of the test-time controller replaced by the simulator's
+    # truth, any of stage, reach, reached (srlab/attribution.py).
+    oracle: List[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
+        bad = [p for p in self.oracle if p not in ORACLE_PARTS]
+        _require(not bad and len(set(self.oracle)) == len(self.oracle), "eval.oracle",
+                 f"a list of distinct parts among {', '.join(ORACLE_PARTS)}, got {list(self.oracle)}")
         _require(self.episodes > 0, "eval.episodes", f"must be > 0, got {self.episodes}")
         _require(self.seed >= 0, "eval.seed", "must be >= 0")
         _require(self.videos >= 0, "eval.videos", "must be >= 0")

@@ -59,8 +59,15 @@ class SelfReplayController:
 
     def decide(self, image: np.ndarray) -> Decision:
         out = self.policy.predict(image)
+        return self.decision(out, self.stage_of(out))
+
+    def stage_of(self, out: dict) -> int:
+        """The stage the networks' output ``out`` (of ``policy.predict``) says, gated."""
         probs = out["stage_probs"][0]
-        j = int(np.argmax(probs[: self.furthest + 1] if self.stage_gate else probs))
+        return int(np.argmax(probs[: self.furthest + 1] if self.stage_gate else probs))
+
+    def decision(self, out: dict, j: int) -> Decision:
+        """What stage ``j``'s reaching and reached networks say in ``out``."""
         reached_prob = float(out["reached_prob"][0, j])
         velocity = np.clip(out["action"][0, j], -1, 1) * self.limits
         reached = reached_prob > self.threshold

@@ -11,8 +11,11 @@ from pathlib import Path
 import imageio.v3 as iio
 import numpy as np
 
+from srlab.attribution import first_failure, true_stage
 from srlab.controller import SelfReplayController
+from srlab.demo import reconstruct_held
 from srlab.geometry import pose_error
+from srlab.labels import velocity_limits
 from srlab.perturb import Disturbance, Perturbations
 from srlab.pictures import side_by_side, upscale
 from srlab.robot import PhysicsError
@@ -27,6 +30,7 @@ def run_episode(task, robot, controller: SelfReplayController, placement, max_st
 
     ``disturbance`` (if given) may undo one completed stage right after its replay."""
     demo = controller.demo
+    limits = velocity_limits(robot.cfg.max_linear_speed, robot.cfg.max_yaw_rate)
     robot.reset(placement)
     controller.reset()
     alignments, end = [], "step_limit"
@@ -36,24 +40,32 @@ def run_episode(task, robot, controller: SelfReplayController, placement, max_st
             wrist = robot.observe() if wrist is None else wrist
             video.append(side_by_side(robot.render(height=128, width=170), upscale(wrist, 128)))
 
+    tolerance = (task.cfg.reached_position, math.radians(task.cfg.reached_yaw_deg))
+    trace = []  # what was decided against what was true, every step outside a replay
     try:
         while robot.steps < max_steps:
             wrist = robot.observe()  # one render serves the controller and the video
             frame(wrist)
             decision = controller.decide(wrist)
             j = decision.stage
+            position, yaw = pose_error(robot.pose(), demo.true_bottleneck(robot, j))
+            inside = position < tolerance[0] and yaw < tolerance[1]
+            trace.append({"step": robot.steps, "stage": j, "true_stage": true_stage(task, robot),
+                          "position_mm": 1000 * position, "yaw_deg": math.degrees(yaw),
+                          "inside": inside, "fired": decision.reached,
+                          "speed": float(np.max(np.abs(decision.velocity) / limits))})
             if not decision.reached:
                 robot.step(np.append(decision.velocity, decision.grip))
                 continue
-            true_bottleneck = demo.true_bottleneck(robot, j)
-            position, yaw = pose_error(robot.pose(), true_bottleneck)
-            alignments.append({"stage": j, "step": robot.steps, "position_error_mm": 1000 * position,
-                               "yaw_error_deg": math.degrees(yaw)})
+            alignment = {"stage": j, "step": robot.steps, "position_error_mm": 1000 * position,
+                         "yaw_error_deg": math.degrees(yaw), "inside_tolerance": inside}
+            alignments.append(alignment)
             if disturbance is not None:
                 disturbance.stage_starts(j)
             for action in controller.interaction(j):
                 frame()
                 robot.step(action)
+            alignment["progress_after"] = task.progress(robot)
             controller.replayed(j)
             if disturbance is not None:
                 disturbance.stage_ended(j)
@@ -63,8 +75,10 @@ def run_episode(task, robot, controller: SelfReplayController, placement, max_st
     except PhysicsError as err:
         end = f"physics: {err}"
     progress = task.progress(robot) if not end.startswith("physics") else 0
-    record = {"success": progress == task.num_stages, "stages_completed": progress,
-              "steps": robot.steps, "end": end, "alignments": alignments}
+    success = progress == task.num_stages
+    record = {"success": success, "stages_completed": progress, "steps": robot.steps,
+              "end": end, "alignments": alignments,
+              "first_failure": first_failure(trace, alignments, end, success)}
     if disturbance is not None:
         record["disturbance"] = disturbance.applied
     return record
@@ -75,6 +89,7 @@ def evaluate(task, robot, controller: SelfReplayController, episodes: int, eval_
              progress_bar=None, perturbations: Perturbations | None = None) -> list[dict]:
     """``perturbations``: the eval config's distractors, lighting and disturbance, if any
     (their robot must be ``robot``); without them the test configurations are the same."""
+    reconstruct_held(controller.demo, task, robot)  # (demo files from before it was kept)
     records = []
     for i in range(episodes):
         if perturbations is None:

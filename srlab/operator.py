@@ -11,7 +11,7 @@ from typing import Mapping
 
 import numpy as np
 
-from srlab.demo import Demo
+from srlab.demo import Demo, held_at_bottleneck
 from srlab.geometry import compose, relative, world_to_gripper, wrap_angle
 from srlab.task import Task, segments_to_actions
 
@@ -30,6 +30,7 @@ class DemoRecorder:
         self.placement = {k: np.asarray(v, float) for k, v in placement.items()}
         self.traj = {k: [] for k in ("images", "poses", "actions", "stages", "phases")}
         self.poses, self.offsets, self.images, self.interactions = [], [], [], []
+        self.held, self.held_offsets = [], []
         robot.reset(placement)
 
     @property
@@ -56,6 +57,9 @@ class DemoRecorder:
         self.poses.append(bottleneck)
         self.offsets.append(relative(robot.body_pose(reference), bottleneck))
         self.images.append(robot.observe())
+        body, offset = held_at_bottleneck(self.task, robot, reference)
+        self.held.append(body)
+        self.held_offsets.append(offset)
         self.interactions.append([])
 
     def step_interaction(self, action: np.ndarray) -> None:
@@ -75,6 +79,7 @@ class DemoRecorder:
             bottleneck_images=np.array(self.images),
             interaction_actions=[np.array(a, dtype=np.float64).reshape(-1, 5)
                                  for a in self.interactions],
+            held=list(self.held), held_offsets=np.array(self.held_offsets).reshape(-1, 4),
             trajectory={"images": np.array(traj["images"], dtype=np.uint8),
                         "poses": np.array(traj["poses"]),
                         "actions": np.array(traj["actions"]),

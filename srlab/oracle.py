@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from srlab.demo import Demo
+from srlab.demo import Demo, reconstruct_held
 from srlab.robot import PhysicsError
 from srlab.seeding import ORACLE_ERROR, eval_rng, generator
 from srlab.task import Task
@@ -42,6 +42,7 @@ def oracle_episode(task: Task, robot, demo: Demo, placement, position_error: flo
 
 def run_oracle(task: Task, robot, demo: Demo, episodes: int, eval_seed: int,
                position_error: float = 0.0, yaw_error: float = 0.0) -> list[dict]:
+    reconstruct_held(demo, task, robot)  # (demo files from before it was kept)
     records = []
     for i in range(episodes):
         placement = task.sample_placement(eval_rng(eval_seed, i))

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from srlab.attribution import FAILURE_KINDS, failure_counts
 from srlab.paper import paper_success
 from srlab.results import (
     ERROR_FILE, EVALS_DIR, RESULTS_FILE, RecordError, eval_records, read_json, read_results,
@@ -71,6 +72,8 @@ def evaluation_label(record: dict) -> str:
     if p.get("disturbance"):
         parts.append("disturbance")
     parts += [f"{k}={v}" for k, v in sorted((record.get("controller") or {}).items())]
+    if record.get("oracle_parts"):
+        parts.append("oracle=" + "+".join(record["oracle_parts"]))
     return ", ".join(parts) or "-"
 
 
@@ -80,6 +83,15 @@ def _legacy_record(results: dict) -> dict:
                                            "perturbations", "per_episode")},
             "kind": "oracle" if results.get("method") == "oracle" else "eval",
             "id": RESULTS_FILE, "created": ""}
+
+
+def _first_failures(record: dict) -> dict | None:
+    if "first_failures" in record:
+        return record["first_failures"]
+    episodes = record.get("per_episode") or []
+    if episodes and all("first_failure" in e for e in episodes):
+        return failure_counts(episodes)
+    return None  # (an evaluation from before failures were attributed)
 
 
 def load_runs(run_dirs: list[Path]) -> Collection:
@@ -124,6 +136,7 @@ def load_runs(run_dirs: list[Path]) -> Collection:
                 "episodes": record["episodes"], "successes": record["successes"],
                 "success_rate": record["success_rate"], "seed": run.get("seed"),
                 "frames": (run.get("collection") or {}).get("frames"),
+                "first_failures": _first_failures(record),
                 "run_dir": str(d), "record": record["id"]})
             where = record["id"] if record["id"] == RESULTS_FILE else f"{EVALS_DIR}/{record['id']}"
             found.shown.append((str(d), where, f"{method}, {evaluation_label(record)}, "
@@ -145,7 +158,16 @@ def summary_rows(entries: list[dict]) -> list[dict]:
         successes = sum(e["successes"] for e in members)
         total = sum(e["episodes"] for e in members)
         frames = [e["frames"] for e in members]
-        clean = evaluation == "-" and method != "oracle"
+        # (the paper's number beside a clean measurement only: not a smoke test, not perturbed)
+        clean = evaluation == "-" and method != "oracle" and budget != "smoke"
+        failures = None
+        if all(e["first_failures"] is not None for e in members):
+            failures = {}
+            for e in members:
+                for kind, per_stage in e["first_failures"].items():
+                    into = failures.setdefault(kind, {})
+                    for j, n in per_stage.items():
+                        into[j] = into.get(j, 0) + n
         rows.append({
             "task": task, "method": method, "network": network, "head": head, "budget": budget,
             "overrides": other, "evaluation": evaluation,
@@ -154,7 +176,8 @@ def summary_rows(entries: list[dict]) -> list[dict]:
             "mean": float(rates.mean()), "std": float(rates.std()),
             "wilson_95": wilson_interval(successes, total), "episodes": total,
             "mean_frames": float(np.mean(frames)) if all(f is not None for f in frames) else None,
-            "paper": paper_success(method, task) if clean else None})
+            "paper": paper_success(method, task) if clean else None,
+            "successes": successes, "first_failures": failures})
     return rows
 
 
@@ -173,6 +196,26 @@ def markdown(rows: list[dict]) -> str:
                      f"{r['mean']:.2f} | {r['std']:.2f} | [{low:.2f}, {high:.2f}] | {frames} | "
                      f"{paper} |")
     return "\n".join(lines)
+
+
+def attribution_markdown(rows: list[dict]) -> str:
+    """Per row of the summary: the episodes each kind of first failure ended, per stage
+    (srlab/attribution.py), over all the row's seeds."""
+    head = " | ".join(k.replace("_", " ") for k in FAILURE_KINDS)
+    lines = [f"| task | method | evaluation | test set | episodes | successes | {head} |",
+             "|---|---|---|---|---:|---:|" + "---:|" * len(FAILURE_KINDS)]
+    for r in rows:
+        if r["first_failures"] is None:
+            continue
+        cells = []
+        for kind in FAILURE_KINDS:
+            per_stage = r["first_failures"].get(kind, {})
+            total = sum(per_stage.values())
+            detail = ", ".join(f"s{j} {n}" for j, n in sorted(per_stage.items()))
+            cells.append(f"{total} ({detail})" if total else "0")
+        lines.append(f"| {r['task']} | {r['method']} | {r['evaluation']} | {r['test_set']} | "
+                     f"{r['episodes']} | {r['successes']} | {' | '.join(cells)} |")
+    return "\n".join(lines) if len(lines) > 2 else ""
 
 
 def notes(found: Collection) -> str:
@@ -205,6 +248,9 @@ def write_csv(rows: list[dict], path: Path) -> None:
 def render(found: Collection) -> str:
     rows = summary_rows(found.entries)
     table = markdown(rows) if rows else "(no evaluated runs)"
+    failures = attribution_markdown(rows)
+    if failures:
+        table += f"\n\nFirst failures (episodes; per stage s<j>):\n\n{failures}"
     return f"{table}\n\n{notes(found)}"
 
 
