@@ -2,7 +2,8 @@
 
 Before Hydra starts, the command line is checked (group options, the output directory, and
 every job's config composes), so that nothing is created for a command that cannot run.
-``resume=<run dir>`` repeats the command a run directory was made with, on that directory.
+``run=<run dir>`` (or ``resume=``) repeats the overrides a run directory was made with, on
+that directory, before the command's own: to finish a run, or to evaluate it again.
 
 In a multirun a job that fails does not end the sweep: its one-line error goes to
 ``<job dir>/error.json``, the other jobs go on, and the sweep's summary names it; the command
@@ -80,10 +81,15 @@ def check_group_choices(argv: list[str]) -> None:
                 _fail(f"{group}={value}: unknown {group}; valid: {', '.join(options)}")
 
 
-def expand_resume(argv: list[str]) -> list[str]:
-    """``resume=<dir>``: the overrides the run in ``<dir>`` was made with (but its phase),
-    then the rest of the command line, on ``hydra.run.dir=<dir>``."""
-    given = [a for a in argv if a.startswith("resume=")]
+RUN_KEYS = ("run=", "resume=")
+
+
+def expand_run(argv: list[str]) -> list[str]:
+    """``run=<dir>`` (or ``resume=<dir>``): the overrides the run in ``<dir>`` was made with
+    (but its phase), then the rest of the command line, on ``hydra.run.dir=<dir>``. So
+    ``run=<dir>`` alone finishes (resumes) the run, and ``run=<dir> phase=eval eval.x=...``
+    evaluates it again with its own config."""
+    given = [a for a in argv if a.startswith(RUN_KEYS)]
     if not given:
         return argv
     from srlab.results import RESULTS_FILE, RecordError, read_json
@@ -91,8 +97,8 @@ def expand_resume(argv: list[str]) -> list[str]:
     run_dir = Path(given[-1].split("=", 1)[1])
     path = run_dir / RESULTS_FILE
     if not path.is_file():
-        _fail(f"resume={run_dir}: no {RESULTS_FILE} there (a run records itself once its demo "
-              "is made); start it again with the same command")
+        _fail(f"{given[-1].split('=')[0]}={run_dir}: no {RESULTS_FILE} there (a run records "
+              "itself once its demo is made); start it again with the same command")
     try:
         recorded = read_json(path).get("overrides", [])
     except RecordError as err:
@@ -100,7 +106,7 @@ def expand_resume(argv: list[str]) -> list[str]:
     # The phase the run began with is not repeated: a resume finishes the run (phase=all),
     # unless this command names a phase.
     recorded = [o for o in recorded if not o.startswith(("phase=", "hydra.run.dir="))]
-    rest = [a for a in argv if not a.startswith("resume=")]
+    rest = [a for a in argv if not a.startswith(RUN_KEYS)]
     return [*recorded, *rest, f"hydra.run.dir={run_dir}"]
 
 
@@ -210,7 +216,7 @@ def main(cfg: DictConfig) -> None:
 
 
 def cli(argv: list[str]) -> None:
-    argv = expand_resume(argv)
+    argv = expand_run(argv)
     check_group_choices(argv)
     if not any(a.startswith("--") and a not in MULTIRUN_FLAGS for a in argv):
         # (--cfg, --help, --info and the like only print; they need no checks)

@@ -110,12 +110,14 @@ def check_fits_run(cfg: Config, record: dict, run_dir: Path) -> None:
         key = f"{group}.name"
         if key in old and key in new and old[key] != new[key]:
             raise RecordError(f"{group}={new[key]}: {run_dir} is a run of {group}={old[key]}; "
-                              "give the run's own value or a new hydra.run.dir")
+                              f"give the run's own value (run={run_dir} gives them all) or a "
+                              "new hydra.run.dir")
     for key, value in new.items():
         if _is_test_time(key) or key not in old or old[key] == value:
             continue
         raise RecordError(f"{key}={value}: {run_dir} was made with {key}={old[key]}; give the "
-                          "run's own value or a new hydra.run.dir")
+                          f"run's own value (run={run_dir} gives them all) or a new "
+                          "hydra.run.dir")
 
 
 def check_inputs(cfg: Config, task, run_dir: Path, record: dict) -> None:
@@ -322,7 +324,7 @@ def run(cfg: Config, run_dir: Path, overrides: list[str] | None = None) -> dict:
     phases = phases_to_run(cfg, run_dir, record)
     if not phases:
         print(f"{run_dir}: phase {cfg.phase} is complete, nothing to do; a new evaluation: "
-              f"python -m srlab phase=eval hydra.run.dir={run_dir} [eval.<key>=<value> ...]")
+              f"python -m srlab run={run_dir} phase=eval [eval.<key>=<value> ...]")
         return {}
     seed_everything(cfg.seed)
     robot = make_robot(cfg.robot, task)

@@ -231,3 +231,15 @@ def test_a_smoke_run_is_small_and_its_terminal_output_fits_one_screen(tmp_path):
     assert any(l.startswith("eval cup: 100%") and "episode" in l for l in screen), text
     assert "budget=smoke: a test that the pipeline runs, not a measurement" in text
     assert "| cup | active | 2 |" in text and "metrics: offline wandb run" in text
+
+
+def test_run_dir_evaluates_a_run_again_with_its_own_config(finished_run, tmp_path):
+    run_dir = copy_run(finished_run, tmp_path / "run")
+    # No budget=smoke here: the run's own overrides come from its record.
+    result = run_srlab(f"run={run_dir}", "phase=eval", "eval.episodes=1", "eval.seed=2000")
+    assert result.returncode == 0, result.stderr[-2000:]
+    record = json.loads((run_dir / "evals" / "001" / "record.json").read_text())
+    assert record["eval_seed"] == 2000 and record["episodes"] == 1
+    assert "budget=smoke" in record["command_overrides"]
+    refused = run_srlab("phase=eval", "eval.episodes=1", f"hydra.run.dir={run_dir}")
+    _one_line_error(refused, "budget=default", f"run={run_dir} gives them all")
