@@ -10,6 +10,9 @@ Two tools, for diagnosis only (the simulator's truth never reaches a real policy
 - :func:`first_failure` reads an episode's step trace (what was decided against what was true)
   and names the first thing that went wrong:
 
+    dropped_while_reaching          the scene fell back a stage while reaching (a held
+                                    object lost, a placed one knocked off), before any
+                                    disagreement of the stage network
     stage_wrong                     the stage network disagreed with the scene for
                                     ``STAGE_STEPS`` steps running
     fired_outside_tolerance         r_j fired while the gripper was outside the task's
@@ -38,7 +41,7 @@ from srlab.controller import Decision
 from srlab.geometry import pose_error
 from srlab.labels import reach_velocity, relative_bottleneck
 
-FAILURE_KINDS = ("stage_wrong", "fired_outside_tolerance", "missed_inside_tolerance",
+FAILURE_KINDS = ("dropped_while_reaching", "stage_wrong", "fired_outside_tolerance", "missed_inside_tolerance",
                  "reach_stalled", "reach_timeout", "replay_failed_inside_tolerance", "physics")
 STAGE_STEPS = 5
 MISSED_STEPS = 10
@@ -106,7 +109,8 @@ def first_failure(trace: list[dict], alignments: list[dict], end: str,
     """The first failure of an episode (see the module), or None if it succeeded.
 
     ``trace``: per control step outside a replay, ``step``, ``stage`` (decided),
-    ``true_stage``, ``position_mm`` and ``yaw_deg`` (to the decided stage's true bottleneck),
+    ``true_stage``, ``position_mm``, ``yaw_deg`` and ``below_mm`` (to the decided stage's true
+    bottleneck; how far the gripper is below it),
     ``inside`` (within the task's tolerance of it), ``fired``, ``speed`` (the command's
     largest component as a fraction of the limits). ``alignments``: per replay, ``stage``,
     ``step``, ``position_error_mm``, ``yaw_error_deg``, ``inside_tolerance``,
@@ -119,7 +123,13 @@ def first_failure(trace: list[dict], alignments: list[dict], end: str,
                 "step": trace[-1]["step"] if trace else 0}
     runs = {"stage": 0, "inside": 0, "stall": 0}
     replays = iter(alignments)
+    previous = None
     for t in trace:
+        if previous is not None and not previous["fired"] and t["true_stage"] < previous["true_stage"]:
+            return {"kind": "dropped_while_reaching", "stage": previous["true_stage"],
+                    "step": t["step"], "position_error_mm": previous["position_mm"],
+                    "below_mm": previous.get("below_mm")}
+        previous = t
         runs["stage"] = runs["stage"] + 1 if t["stage"] != t["true_stage"] else 0
         if runs["stage"] >= STAGE_STEPS:
             return {"kind": "stage_wrong", "stage": t["true_stage"], "decided": t["stage"],

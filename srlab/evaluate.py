@@ -48,10 +48,12 @@ def run_episode(task, robot, controller: SelfReplayController, placement, max_st
             frame(wrist)
             decision = controller.decide(wrist)
             j = decision.stage
-            position, yaw = pose_error(robot.pose(), demo.true_bottleneck(robot, j))
+            bottleneck = demo.true_bottleneck(robot, j)
+            position, yaw = pose_error(robot.pose(), bottleneck)
             inside = position < tolerance[0] and yaw < tolerance[1]
             trace.append({"step": robot.steps, "stage": j, "true_stage": true_stage(task, robot),
                           "position_mm": 1000 * position, "yaw_deg": math.degrees(yaw),
+                          "below_mm": 1000 * (bottleneck[2] - robot.pose()[2]),
                           "inside": inside, "fired": decision.reached,
                           "speed": float(np.max(np.abs(decision.velocity) / limits))})
             if not decision.reached:

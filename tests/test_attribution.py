@@ -121,3 +121,10 @@ def test_first_failure_names_what_went_wrong_first():
     assert first_failure([_step(t) for t in range(15)], [], "step_limit", False)["kind"] == \
         "reach_timeout"
     assert first_failure([_step(0)], [], "physics: nan", False)["kind"] == "physics"
+    # After a good grasp the scene falls back to stage 0 while reaching stage 1: a drop, even
+    # though the stage network then disagrees with the scene too.
+    trace = [_step(0, fired=True, inside=True)] + \
+        [_step(t, stage=1, true_stage=1 if t < 8 else 0) for t in range(1, 20)]
+    failure = first_failure(trace, [_replay(0, 0, True, 1)], "step_limit", False)
+    assert failure["kind"] == "dropped_while_reaching" and failure["stage"] == 1
+    assert failure["step"] == 8
