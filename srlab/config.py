@@ -319,17 +319,24 @@ class NetworkConfig:
 
 @dataclass
 class HeadConfig:
-    """What the reaching nets output: ``velocity`` (the paper: an action, plus a reached
-    classifier) or ``pose`` (the relative bottleneck pose, divided by ``pose_scale`` (m, m, m,
-    rad) while training; action and reached test derived from it, see srlab/learner.py)."""
+    """What the reaching nets output (``kind``): ``velocity`` (the paper: an action, plus a
+    reached classifier) or ``pose`` (the relative bottleneck pose; action and reached test
+    derived from it, see srlab/learner.py). The pose is regressed through ``pose_transform``:
+    ``linear`` (divided by ``pose_scale``, m, m, m, rad) or ``log`` (sign(x) log(1 + |x| /
+    pose_scale): about linear within ``pose_scale`` of the bottleneck and logarithmic beyond,
+    so a millimetre there weighs as much as centimetres far away)."""
 
     name: str = MISSING
+    kind: str = "velocity"
     pose_scale: List[float] = field(default_factory=lambda: [0.1, 0.1, 0.1, 1.0])
+    pose_transform: str = "linear"
     reached_sharpness: float = 8.0
 
     def __post_init__(self) -> None:
-        _require(self.name in ("velocity", "pose"), "head.name",
-                 f"must be 'velocity' or 'pose', got '{self.name}'")
+        _require(self.kind in ("velocity", "pose"), "head.kind",
+                 f"must be 'velocity' or 'pose', got '{self.kind}'")
+        _require(self.pose_transform in ("linear", "log"), "head.pose_transform",
+                 f"must be 'linear' or 'log', got '{self.pose_transform}'")
         _require(len(self.pose_scale) == 4 and all(v > 0 for v in self.pose_scale),
                  "head.pose_scale", "needs four positive scales")
         _require(self.reached_sharpness > 0, "head.reached_sharpness", "must be > 0")

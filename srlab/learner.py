@@ -65,13 +65,15 @@ class SelfReplayModule(L.LightningModule):
         image_size: int = 64,
         head: str = "velocity",
         pose_scale: tuple = (0.1, 0.1, 0.1, 1.0),
+        pose_transform: str = "linear",
         gains: tuple = (5.0, 4.0),
         limits: tuple = (0.1, 0.1, 0.1, 0.8),
         tolerance: tuple = (0.005, 10.0),
         reached_sharpness: float = 8.0,
     ):
         """``head``: "velocity" (the paper) or "pose". For "pose": the regression target is
-        the relative pose divided by ``pose_scale`` (m, m, m, rad); ``gains`` (linear, yaw),
+        the relative pose divided by ``pose_scale`` (m, m, m, rad), or with ``pose_transform``
+        "log" sign(x) log(1 + |x| / pose_scale); ``gains`` (linear, yaw),
         ``limits`` (m/s x3, rad/s) and ``tolerance`` (m, deg) turn it into the action and the
         reached logit, ``reached_sharpness`` * (1 - the larger of the two tolerance ratios)."""
         super().__init__()
@@ -132,7 +134,7 @@ class SelfReplayModule(L.LightningModule):
         stages = range(self.num_stages)
         if self.head == "pose":
             pose = torch.stack([self.heads[reach_net(j)](features[reach_net(j)]) for j in stages], 1)
-            pose = pose * self.pose_scale
+            pose = self.decode_pose(pose)
             return {"stage_logits": self.heads["stage"](features["stage"]),
                     "action": self.action_from_pose(pose),
                     "reached_logits": self.reached_logit_from_pose(pose),
@@ -144,6 +146,20 @@ class SelfReplayModule(L.LightningModule):
             "reached_logits": torch.cat(
                 [self.heads[reached_net(j)](features[reached_net(j)]) for j in stages], 1),
         }
+
+    def encode_pose(self, pose: torch.Tensor) -> torch.Tensor:
+        """(..., 4) relative pose (m, rad) -> the pose head's regression target."""
+        scaled = pose / self.pose_scale
+        if self.hparams.pose_transform == "log":
+            return torch.sign(scaled) * torch.log1p(scaled.abs())
+        return scaled
+
+    def decode_pose(self, output: torch.Tensor) -> torch.Tensor:
+        """The inverse of :meth:`encode_pose`: the pose head's output -> (..., 4) m, rad."""
+        if self.hparams.pose_transform == "log":
+            # (clamped so that an untrained net cannot overflow: e^12 scales is tens of metres)
+            output = torch.sign(output) * torch.expm1(output.abs().clamp(max=12.0))
+        return output * self.pose_scale
 
     def action_from_pose(self, pose: torch.Tensor) -> torch.Tensor:
         """(..., 4) relative pose -> the reaching action in [-1, 1]: the same proportional,
@@ -214,7 +230,7 @@ class SelfReplayModule(L.LightningModule):
                     reached_features = encode(reached_net(j), x, target)
             if self.head == "pose":
                 actions.append(self.heads[reach_net(j)](reach_features))
-                reached_logits.append(self.reached_logit_from_pose(actions[-1] * self.pose_scale))
+                reached_logits.append(self.reached_logit_from_pose(self.decode_pose(actions[-1])))
             else:
                 actions.append(torch.tanh(self.heads[reach_net(j)](reach_features)))
                 reached_logits.append(self.heads[reached_net(j)](reached_features).squeeze(1))
@@ -222,7 +238,7 @@ class SelfReplayModule(L.LightningModule):
         action_target, reached_target = batch["action"][order], batch["reached"][order]
         if self.head == "pose":
             # The regression target: the relative pose, scaled to about unit range.
-            action_target = batch["relative_pose"][order] / self.pose_scale
+            action_target = self.encode_pose(batch["relative_pose"][order])
             reached_loss = torch.zeros((), device=action.device)
         else:
             reached_loss = F.binary_cross_entropy_with_logits(

@@ -253,3 +253,18 @@ def test_keypoint_figure():
     assert module.keypoint_figure(images[0]).shape == (256, 768, 3)
     with pytest.raises(ValueError, match="unknown net"):
         module.keypoint_figure(images, net="reach_5")
+
+
+def test_log_pose_transform_round_trips_and_weighs_millimetres_near_the_bottleneck():
+    from srlab.learner import SelfReplayModule
+
+    module = SelfReplayModule(num_stages=1, keypoints=4, head="pose", pose_transform="log",
+                              pose_scale=(0.005, 0.005, 0.005, 0.05))
+    pose = torch.tensor([[0.0, 0.001, -0.2, 0.5], [-0.03, 0.004, 0.0, -0.01]])
+    target = module.encode_pose(pose)
+    torch.testing.assert_close(module.decode_pose(target), pose, atol=1e-6, rtol=1e-5)
+    # 1 mm next to the bottleneck moves the target as much as about 4 cm does 20 cm away.
+    near = module.encode_pose(torch.tensor([[0.001, 0, 0, 0]]))[0, 0]
+    far = (module.encode_pose(torch.tensor([[0.24, 0, 0, 0]]))
+           - module.encode_pose(torch.tensor([[0.20, 0, 0, 0]])))[0, 0]
+    assert abs(float(near - far)) < 0.05 * float(near)

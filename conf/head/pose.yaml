@@ -10,3 +10,5 @@ name: pose
 pose_scale: [0.1, 0.1, 0.1, 1.0]
 # The derived reached logit is reached_sharpness * (1 - error / tolerance).
 reached_sharpness: 8.0
+kind: pose
+pose_transform: linear

@@ -4,3 +4,4 @@ defaults:
   - _self_
 
 name: velocity
+kind: velocity
