@@ -71,7 +71,7 @@ def lightning_seconds(module: SelfReplayModule, loader: DataLoader, warmup: int,
 
 
 def bare_seconds(module: SelfReplayModule, loader: DataLoader, warmup: int, steps: int) -> float:
-    optimizer = module.configure_optimizers()
+    optimizer = module.optimizer()
     module.train()
     step, start = 0, None
     while step < warmup + steps:

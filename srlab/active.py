@@ -181,7 +181,7 @@ class ActiveCollector(RandomCollector):
         if self.model is None:
             self.model = self._new_model()
         model = self.model
-        optimiser = model.configure_optimizers()
+        optimiser = model.optimizer()
         sampler = EpochShuffle(data, seed=self.seed * 1000 + stage)
         loader = DataLoader(data, batch_size=self.run_cfg.budget.batch_size, sampler=sampler)
         model.train()

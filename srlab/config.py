@@ -287,6 +287,8 @@ class NetworkConfig:
     name: str = MISSING
     shared_encoder: bool = False
     lr: float = 1e-3
+    # constant (the paper's Adam) | cosine: decays to 1% of lr over the fit (srlab/learner.py)
+    lr_schedule: str = "constant"
     weight_decay: float = 0.0
     recon_weight: float = 1.0
     reached_pos_weight: float = 2.0
@@ -306,6 +308,8 @@ class NetworkConfig:
 
     def __post_init__(self) -> None:
         _require(self.lr > 0, "network.lr", "must be > 0")
+        _require(self.lr_schedule in ("constant", "cosine"), "network.lr_schedule",
+                 f"must be constant or cosine, not {self.lr_schedule!r}")
         _require(self.weight_decay >= 0, "network.weight_decay", "must be >= 0")
         _require(self.recon_weight >= 0, "network.recon_weight", "must be >= 0")
         _require(self.reached_pos_weight > 0, "network.reached_pos_weight", "must be > 0")

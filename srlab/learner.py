@@ -58,6 +58,7 @@ class SelfReplayModule(L.LightningModule):
         keypoints: int = 16,
         shared_encoder: bool = False,
         lr: float = 1e-3,
+        lr_schedule: str = "constant",
         weight_decay: float = 0.0,
         recon_weight: float = 1.0,
         reached_pos_weight: float = 5.0,
@@ -292,9 +293,21 @@ class SelfReplayModule(L.LightningModule):
             self.log("val/reached_recall", reached_pred[reached_true].float().mean(),
                      on_epoch=True, batch_size=positives)
 
-    def configure_optimizers(self) -> torch.optim.Optimizer:
+    def optimizer(self) -> torch.optim.Optimizer:
         return torch.optim.Adam(self.parameters(), lr=self.hparams.lr,
                                 weight_decay=self.hparams.weight_decay)
+
+    def configure_optimizers(self):
+        """Adam; with ``lr_schedule="cosine"`` and a Trainer, the rate decays along a cosine to
+        1% of ``lr`` over the fit's steps, so the last epochs settle the fine precision that
+        a constant rate keeps shaking."""
+        optimizer = self.optimizer()
+        if self.hparams.lr_schedule != "cosine" or self._trainer is None:
+            return optimizer
+        steps = max(1, int(self.trainer.estimated_stepping_batches))
+        schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=steps,
+                                                              eta_min=0.01 * self.hparams.lr)
+        return {"optimizer": optimizer, "lr_scheduler": {"scheduler": schedule, "interval": "step"}}
 
     @torch.no_grad()
     def predict(self, images: np.ndarray | torch.Tensor) -> dict[str, np.ndarray]:

@@ -139,7 +139,7 @@ def test_module_nets_and_output_shapes(shared_encoder):
 def test_batch_without_a_stage_still_trains(shared_encoder):
     torch.manual_seed(0)
     module = SelfReplayModule(num_stages=3, keypoints=8, shared_encoder=shared_encoder)
-    optimizer = module.configure_optimizers()
+    optimizer = module.optimizer()
     before = {name: p.detach().clone() for name, p in module.named_parameters()}
     loss = module.training_step(random_batch(3, [0, 2, 2, 0, 2]), 0)
     assert torch.isfinite(loss)
@@ -187,7 +187,7 @@ def test_same_seed_same_predictions():
     def trained_predictions(seed: int) -> dict[str, np.ndarray]:
         torch.manual_seed(seed)
         module = SelfReplayModule(num_stages=2, keypoints=4)
-        optimizer = module.configure_optimizers()
+        optimizer = module.optimizer()
         for _ in range(3):
             optimizer.zero_grad()
             module.losses(batch)["loss"].backward()
@@ -268,3 +268,16 @@ def test_log_pose_transform_round_trips_and_weighs_millimetres_near_the_bottlene
     far = (module.encode_pose(torch.tensor([[0.24, 0, 0, 0]]))
            - module.encode_pose(torch.tensor([[0.20, 0, 0, 0]])))[0, 0]
     assert abs(float(near - far)) < 0.05 * float(near)
+
+
+@pytest.mark.filterwarnings("ignore:You defined a `validation_step` but have no:UserWarning")
+@pytest.mark.parametrize("schedule, final_fraction", [("constant", 1.0), ("cosine", 0.01)])
+def test_the_learning_rate_schedule_ends_where_it_says(schedule, final_fraction):
+    rng = np.random.default_rng(0)
+    train = DataLoader(FrameDataset(square_frames(64, rng)), batch_size=16)
+    module = SelfReplayModule(num_stages=2, keypoints=4, image_size=32, lr=1e-3,
+                              lr_schedule=schedule)
+    trainer = quiet_trainer(max_epochs=2, limit_val_batches=0)
+    trainer.fit(module, train)
+    assert trainer.optimizers[0].param_groups[0]["lr"] == pytest.approx(1e-3 * final_fraction,
+                                                                         rel=1e-3)
