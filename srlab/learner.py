@@ -256,8 +256,20 @@ class SelfReplayModule(L.LightningModule):
         losses["loss"] = (losses["stage_loss"] + losses["reach_loss"] + losses["reached_loss"]
                           + self.hparams.recon_weight * losses["recon_loss"])
         predictions = {"stage_logits": stage_logits, "reached_logits": reached,
-                       "reached_target": reached_target}
+                       "reached_target": reached_target,
+                       "relative_pose": self.implied_pose(action),
+                       "relative_pose_target": batch["relative_pose"][order]}
         return losses, predictions
+
+    def implied_pose(self, output: torch.Tensor) -> torch.Tensor:
+        """(..., 4) the bottleneck pose (m, rad, gripper frame) the reaching output stands for:
+        the pose head's estimate, or what the velocity head's command implies through the
+        proportional law (exact where the command is not clipped: within limit / gain)."""
+        if self.head == "pose":
+            return self.decode_pose(output)
+        gain_linear, gain_yaw = self.hparams.gains
+        gains = torch.tensor([gain_linear] * 3 + [gain_yaw], device=output.device)
+        return output * self.limits / gains
 
     def losses(self, batch: dict) -> dict[str, torch.Tensor]:
         """``loss`` (the total to minimise), ``stage_loss``, ``reach_loss``, ``reached_loss``,
@@ -287,6 +299,15 @@ class SelfReplayModule(L.LightningModule):
         for name, value in metrics.items():
             self.log(name, value, on_epoch=True, prog_bar=name == "val/loss",
                      batch_size=batch_size)
+        # Precision where it decides the interaction: frames within 2 cm of the bottleneck.
+        target = predictions["relative_pose_target"]
+        near = target[:, :3].norm(dim=1) < 0.02
+        if near.any():
+            error = predictions["relative_pose"][near] - target[near]
+            self.log("val/near_error_mm", 1000 * error[:, :3].norm(dim=1).mean(), on_epoch=True,
+                     batch_size=int(near.sum()))
+            self.log("val/near_yaw_error_deg", torch.rad2deg(error[:, 3].abs()).mean(),
+                     on_epoch=True, batch_size=int(near.sum()))
         positives = int(reached_true.sum())
         if positives:
             # Weighting each batch by its positives makes the epoch mean the pooled recall.

@@ -281,3 +281,15 @@ def test_the_learning_rate_schedule_ends_where_it_says(schedule, final_fraction)
     trainer.fit(module, train)
     assert trainer.optimizers[0].param_groups[0]["lr"] == pytest.approx(1e-3 * final_fraction,
                                                                          rel=1e-3)
+
+
+def test_implied_pose_inverts_the_proportional_law_and_the_pose_transform():
+    velocity = SelfReplayModule(num_stages=1, keypoints=4, gains=(5.0, 4.0),
+                                limits=(0.1, 0.1, 0.1, 0.8))
+    # A command of 0.5 of the 0.1 m/s limit at gain 5/s stands for a bottleneck 1 cm away.
+    implied = velocity.implied_pose(torch.tensor([[0.5, 0.0, -0.25, 0.5]]))
+    torch.testing.assert_close(implied, torch.tensor([[0.01, 0.0, -0.005, 0.1]]))
+    pose = SelfReplayModule(num_stages=1, keypoints=4, head="pose", pose_transform="log",
+                            pose_scale=(0.005, 0.005, 0.005, 0.05))
+    rel = torch.tensor([[0.012, -0.003, 0.0, 0.02]])
+    torch.testing.assert_close(pose.implied_pose(pose.encode_pose(rel)), rel)
