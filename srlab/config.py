@@ -298,6 +298,8 @@ class NetworkConfig:
     # ...and only while pi_j's command says the bottleneck is within this many times the
     # task's reached_position (0: the classifier alone decides, as in the paper).
     reached_agreement: float = 2.0
+    # ...and only once it said so on this many control steps running (1: at once).
+    reached_frames: int = 1
     # Test time: the stage network's argmax runs only over stages up to the one after the last
     # replayed interaction (a stage is completed only by replaying it; going back stays free).
     stage_gate: bool = True
@@ -319,6 +321,7 @@ class NetworkConfig:
         _require(0 < self.reached_threshold < 1, "network.reached_threshold", "must be in (0, 1)")
         _require(0 <= self.shuffle_others <= 1, "network.shuffle_others", "must be in [0, 1]")
         _require(self.reached_agreement >= 0, "network.reached_agreement", "must be >= 0")
+        _require(self.reached_frames >= 1, "network.reached_frames", "must be >= 1")
 
 
 @dataclass

@@ -32,12 +32,16 @@ class SelfReplayController:
 
     def __init__(self, policy, demo: Demo, limits: np.ndarray, reached_threshold: float = 0.5,
                  agreement_distance: float | None = None, gain_linear: float = 1.0,
-                 stage_gate: bool = False):
+                 stage_gate: bool = False, reached_frames: int = 1):
         """``agreement_distance`` (m): if set, r_j fires only while pi_j agrees the bottleneck
-        is that close (its unsaturated command is gain * distance). ``stage_gate``: see the
-        module; call :meth:`reset` at the start of every episode and :meth:`replayed` after
-        every replayed interaction."""
+        is that close (its unsaturated command is gain * distance). ``reached_frames``: the
+        replay starts only once r_j has said "reached" on that many control steps running,
+        the gripper still creeping under pi_j meanwhile (1: at once, as in the paper).
+        ``stage_gate``: see the module; call :meth:`reset` at the start of every episode and
+        :meth:`replayed` after every replayed interaction."""
         self.policy = policy
+        self.reached_frames = reached_frames
+        self.streak = (None, 0)  # (stage, control steps running that r_stage said reached)
         self.stage_gate = stage_gate
         self.furthest = 0  # the highest stage the robot can be in this episode
         self.agreement_distance = agreement_distance
@@ -52,10 +56,12 @@ class SelfReplayController:
     def reset(self) -> None:
         """A new episode: nothing has been replayed yet."""
         self.furthest = 0
+        self.streak = (None, 0)
 
     def replayed(self, stage: int) -> None:
         """``stage``'s interaction was just replayed: the next stage becomes possible."""
         self.furthest = max(self.furthest, stage + 1)
+        self.streak = (None, 0)
 
     def decide(self, image: np.ndarray) -> Decision:
         out = self.policy.predict(image)
@@ -73,6 +79,11 @@ class SelfReplayController:
         reached = reached_prob > self.threshold
         if reached and self.agreement_distance is not None:
             reached = np.linalg.norm(velocity[:3]) / self.gain_linear < self.agreement_distance
+        if self.reached_frames > 1:
+            stage, count = self.streak
+            count = count + 1 if reached and stage == j else int(reached)
+            self.streak = (j, count)
+            reached = count >= self.reached_frames
         return Decision(stage=j, reached=bool(reached), velocity=velocity,
                         grip=self.grips[j], stage_prob=float(out["stage_probs"][0, j]),
                         reached_prob=reached_prob)

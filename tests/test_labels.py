@@ -120,6 +120,23 @@ def test_controller_picks_the_stage_and_needs_both_heads_to_agree():
     np.testing.assert_allclose(disagree.velocity, [0.1, 0, 0, 0])
 
 
+def test_reached_frames_fire_only_after_that_many_reached_steps_running():
+    slow = [[0.0] * 4, [0.1, 0, 0, 0]]
+    image = np.zeros((64, 64, 3), np.uint8)
+    policy = _Policy([0.2, 0.8], slow, [0.1, 0.9])
+    controller = SelfReplayController(policy, _Demo(), LIMITS, 0.5, gain_linear=5.0,
+                                      reached_frames=3)
+    assert [controller.decide(image).reached for _ in range(4)] == [False, False, True, True]
+    controller.replayed(1)  # a replay starts the count again
+    assert not controller.decide(image).reached
+    controller.reset()
+    never = _Policy([0.2, 0.8], slow, [0.1, 0.2])
+    controller.policy = never  # one step that says "not there" breaks the streak
+    assert not controller.decide(image).reached
+    controller.policy = policy
+    assert [controller.decide(image).reached for _ in range(3)] == [False, False, True]
+
+
 def test_stage_gate_allows_no_stage_beyond_the_next_unreplayed_one():
     action = [[0.0] * 4, [0.0] * 4]
     image = np.zeros((64, 64, 3), np.uint8)
