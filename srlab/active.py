@@ -263,6 +263,7 @@ class ActiveCollector(RandomCollector):
         else:
             state, sim = resumed
             robot.set_state(sim)
+            self.restore_interaction_ends(state)
             active = state.get("active")
             # The file holds the last trained round's networks: this round's if it trained,
             # else the previous round's, which this round warm-starts from.

@@ -34,6 +34,8 @@ class RandomCollector:
         self.seed = seed
         self.limits = velocity_limits(robot.cfg.max_linear_speed, robot.cfg.max_yaw_rate)
         self.progress_bar = None  # a tqdm bar counting trajectory files, while run() runs
+        # Per stage >= 1: where the previous stage's replayed interaction left the gripper.
+        self.interaction_ends: dict[int, np.ndarray] = {}
 
     # -- start poses ---------------------------------------------------------------------------
     @property
@@ -50,6 +52,18 @@ class RandomCollector:
         rng = generator(self.seed, COLLECT, stage, index) if rng is None else rng
         bottleneck = self.demo.bottleneck_poses[stage]
         low, high = np.asarray(self.robot.cfg.workspace_low), np.asarray(self.robot.cfg.workspace_high)
+        end = self.interaction_ends.get(stage)
+        if end is not None and index < cfg.interaction_end_starts:
+            # Where a test episode begins this stage: the previous interaction's end (the
+            # first exactly there, the others close by), which random starts around this
+            # stage's bottleneck seldom show.
+            jitter = np.zeros(4) if index == 0 else np.array([
+                *rng.uniform(-0.5, 0.5, 2) * cfg.near_xy, rng.uniform(0, 0.5) * cfg.near_z,
+                rng.uniform(-0.25, 0.25) * math.radians(self.near_yaw_deg)])
+            pose = end + jitter
+            pose[3] = wrap_angle(pose[3])
+            pose[:3] = np.clip(pose[:3], low, high)
+            return pose
         if rng.random() < cfg.near_fraction:
             xy_range, z_top, yaw_range = np.full(2, cfg.near_xy), bottleneck[2] + cfg.near_z, self.near_yaw_deg
             z_bottom = bottleneck[2] - cfg.near_z_below
@@ -122,9 +136,17 @@ class RandomCollector:
         robot.move_to(self.demo.bottleneck_poses[stage])
         for action in self.demo.interaction_actions[stage]:
             robot.step(action)
-        state["replays"].append({"stage": stage, "progress_after": self.task.progress(robot)})
+        state["replays"].append({"stage": stage, "progress_after": self.task.progress(robot),
+                                 "end_pose": [float(v) for v in robot.pose()]})
+        self.interaction_ends[stage + 1] = robot.pose()
         log.info("stage %d collected; after replaying its interaction the scene shows %d "
                  "stage(s) done", stage, state["replays"][-1]["progress_after"])
+
+    def restore_interaction_ends(self, state: dict) -> None:
+        """After a resume: where each replay left the gripper (saved with the state)."""
+        for replay in state["replays"]:
+            if "end_pose" in replay:
+                self.interaction_ends[replay["stage"] + 1] = np.asarray(replay["end_pose"])
 
     @classmethod
     def from_config(cls, cfg, task, robot, demo, store):
@@ -145,6 +167,7 @@ class RandomCollector:
         else:
             state, sim = resumed
             robot.set_state(sim)
+        self.restore_interaction_ends(state)
         self.progress_bar = progress_bar
         if progress_bar is not None:
             progress_bar.unit = "traj"

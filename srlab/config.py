@@ -205,6 +205,10 @@ class CollectorConfig:
     # nets to climb back after an overshoot.
     near_z_below: float = 0.0
     near_yaw_deg: Optional[float] = None  # full range; null: the task's task.near_yaw_deg
+    # The first this many returns of every stage after the first start where the previous
+    # stage's replayed interaction left the gripper (the first exactly there, the others
+    # within half the near box): the state a test episode begins the stage in.
+    interaction_end_starts: int = 0
     max_steps_per_trajectory: int = 200
     stop_position: float = 0.001  # m: a return ends this close to the bottleneck
     stop_yaw_deg: float = 0.3
@@ -227,6 +231,8 @@ class CollectorConfig:
         _require(self.near_yaw_deg is None or 0 <= self.near_yaw_deg <= 360,
                  "collector.near_yaw_deg", "must be in [0, 360] or null")
         _require(0 <= self.near_z_below <= 0.03, "collector.near_z_below", "must be in [0, 0.03] m")
+        _require(self.interaction_end_starts >= 0, "collector.interaction_end_starts",
+                 "must be >= 0")
         _require(self.frames_per_stage is None or self.frames_per_stage > 0,
                  "collector.frames_per_stage", "must be > 0 or null")
 

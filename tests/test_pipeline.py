@@ -13,6 +13,7 @@ import pytest
 from srlab.collect import RandomCollector
 from srlab.dataset import TrajectoryStore
 from srlab.geometry import wrap_angle
+from srlab.npzio import read_npz
 from srlab.operator import ScriptedOperator
 from srlab.seeding import demo_rng
 
@@ -154,3 +155,21 @@ def test_near_starts_turn_as_far_as_the_task_asks(world, overrides, half_range_d
     # (the odd far start that lands in the near box may be turned further: a quantile)
     assert near.sum() > 100
     assert half_range_deg * 0.85 < np.percentile(turn, 95) <= half_range_deg
+
+
+def test_the_first_returns_of_a_stage_start_where_the_last_interaction_left_the_gripper(world, tmp_path):
+    cfg, task, robot = world("task=cup", "collector=random", "collector.interaction_end_starts=2")
+    demo = ScriptedOperator(task, robot).demonstrate(task.sample_placement(demo_rng(0)), 0)
+    store = TrajectoryStore(tmp_path)
+    collector = RandomCollector(cfg.collector, cfg.labels, task, robot, demo, store, 3, 0)
+    collector.run()
+    end = np.asarray(store.load_state()[0]["replays"][0]["end_pose"])
+    first, second, third = (read_npz(store.path(1, k))[0]["poses"][0] for k in range(3))
+    np.testing.assert_allclose(first, end, atol=1e-3)
+    assert 0 < np.abs(second[:2] - end[:2]).max() <= cfg.collector.near_xy / 2 + 1e-3
+    # ...and no more than asked: the third is an ordinary start around the bottleneck.
+    assert np.abs(third[:2] - end[:2]).max() > 1e-3
+    # A collector resumed on this store knows where the interaction ended.
+    again = RandomCollector(cfg.collector, cfg.labels, task, robot, demo, store, 3, 0)
+    again.run()
+    np.testing.assert_allclose(again.interaction_ends[1], end)
