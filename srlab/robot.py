@@ -1,8 +1,8 @@
 """The robot backend: a floating parallel-jaw gripper with a wrist camera, in MuJoCo.
 
 The gripper body carries a free joint welded to a mocap target. Each control step the target
-moves by the commanded velocity (clipped to the backend's limits) and stays inside the workspace,
-then physics runs ``substeps`` steps. Fingers are position servos; a grasp holds only by contact
+moves at the commanded velocity (clipped to the backend's limits) through the ``substeps``
+physics steps, staying inside the workspace. Fingers are position servos; a grasp holds only by contact
 and friction. The camera is rigidly mounted on the gripper, so it moves with it.
 
 Frames and shapes:
@@ -223,17 +223,25 @@ class MujocoGripper:
         velocity = gripper_to_world(self.clip_velocity(action[:4]), actual[3])
         target = self.target + velocity * self.dt
         target[:3] = np.clip(target[:3], self._low, self._high)
-        # Anti wind-up: a blocked gripper must not pull its target away and then lunge.
+        # Anti wind-up: a blocked gripper must not pull its target away and then lunge. A
+        # moving gripper trails its target by about a millimetre, so the bound is two steps.
         lag = target[:3] - actual[:3]
-        max_lag = self.cfg.max_linear_speed * self.dt
+        max_lag = 2 * self.cfg.max_linear_speed * self.dt
         if np.linalg.norm(lag) > max_lag:
             target[:3] = actual[:3] + lag * max_lag / np.linalg.norm(lag)
+        start, turn = self.target, wrap_angle(target[3] - self.target[3])
         target[3] = wrap_angle(target[3])
         self.target = target
-        self._write_target()
         self.closed = bool(action[4] > 0.5)
         self.data.ctrl[self._finger_act] = 0.0 if self.closed else self.cfg.finger_open
-        for _ in range(self.substeps):
+        # The target moves at the commanded velocity through the control step, not in one
+        # jump at its start: a jump is a jerk of several g that shakes a held object loose
+        # (a fork fell out of the grasp within 20 returns); a velocity-controlled arm moves
+        # smoothly.
+        for i in range(1, self.substeps + 1):
+            f = i / self.substeps
+            self.data.mocap_pos[self._mocap] = start[:3] + f * (target[:3] - start[:3])
+            self.data.mocap_quat[self._mocap] = quat_from_yaw(start[3] + f * turn)
             mujoco.mj_step(self.model, self.data)
         # mj_step leaves poses and contacts as they were before its last integration; bring
         # them up to date so what is read now (and after a restore) is the current state.

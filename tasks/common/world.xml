@@ -10,7 +10,11 @@ a cue of the gripper's world yaw that the one demo scene confounds with the obje
 (tests/test_world.py turns the whole scene and checks the wrist image stays the same). -->
 <mujoco model="world">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.002" cone="elliptic" impratio="10" integrator="implicitfast"/>
+  <!-- noslip_iterations: MuJoCo's soft friction lets a held object creep down the pads under
+       its weight (a peg 13 mm, the cup 28 mm over 100 returns); the noslip pass removes that
+       creep, as real rubber pads hold. -->
+  <option timestep="0.002" cone="elliptic" impratio="10" integrator="implicitfast"
+          noslip_iterations="3"/>
   <visual>
     <!-- No multisampling and no shadow map: at 64x64 they cost 2x and 60x on a software
          renderer and add nothing a keypoint network needs. -->
