@@ -14,6 +14,7 @@ holds (:func:`check_fits_run`). So a rejected command leaves every file as it wa
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import subprocess
 import time
@@ -26,7 +27,7 @@ from tqdm.contrib.logging import logging_redirect_tqdm
 
 from srlab.attribution import OracleParts, failure_counts
 from srlab.build import make_robot, make_task
-from srlab.config import Config, compose_config, validate
+from srlab.config import Config, NetworkConfig, compose_config, validate
 from srlab.controller import SelfReplayController
 from srlab.dataset import TrajectoryStore
 from srlab.demo import Demo
@@ -221,9 +222,11 @@ def eval_settings(cfg: Config, record: dict) -> dict:
     perturbations = {"distractors": e.distractors, "lighting_moved": e.lighting.moved,
                      "disturbance": e.disturbance}
     old = _flat(record.get("config") or {})
+    # (a key the run's record lacks was added since: the run had its default)
+    defaults = {f"network.{f.name}": f.default for f in dataclasses.fields(NetworkConfig)}
     controller = {key: value for key, value in _flat(config_dict(cfg)).items()
-                  if key.startswith("network.") and _is_test_time(key) and key in old
-                  and old[key] != value}
+                  if key.startswith("network.") and _is_test_time(key)
+                  and old.get(key, defaults.get(key)) != value}
     return {"perturbations": perturbations, "controller": controller,
             "oracle_parts": list(cfg.eval.oracle)}
 
