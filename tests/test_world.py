@@ -135,3 +135,29 @@ def test_turning_the_whole_scene_about_the_vertical_leaves_the_wrist_image_alone
     # With the key light from one side, insert's image changed by up to 17 of 255 in a few
     # pixels: enough for its network to aim 30 to 60 degrees off on every turned placement.
     assert np.abs(after - before).max() <= 2
+
+
+@pytest.mark.parametrize("task_name", ["fork", "cup"])
+def test_a_held_object_stays_put_in_the_grasp_through_self_replay_returns(world, task_name):
+    """Before the target moved smoothly and the noslip pass held the pads, the fork fell out
+    within 17 stage-1 returns and the cup crept 7.5 mm down the pads in 20."""
+    from srlab.collect import RandomCollector
+    from srlab.geometry import relative
+    from srlab.operator import ScriptedOperator
+    from srlab.seeding import demo_rng
+
+    cfg, task, robot = world(f"task={task_name}", "collector=random")
+    demo = ScriptedOperator(task, robot).demonstrate(task.sample_placement(demo_rng(0)))
+    collector = RandomCollector(cfg.collector, cfg.labels, task, robot, demo, None, 150, 0)
+    robot.reset(demo.placement)
+    robot.move_to(demo.bottleneck_poses[0])
+    for action in demo.interaction_actions[0]:
+        robot.step(action)
+    held = demo.held[1]
+    grasp = relative(robot.pose(), robot.body_pose(held))
+    for k in range(20):
+        robot.move_to(collector.sample_start(1, k))
+        collector.return_to_bottleneck(demo.bottleneck_poses[1], 1.0)
+    drift = relative(robot.pose(), robot.body_pose(held)) - grasp
+    assert task.progress(robot) == 1 and np.linalg.norm(drift[:3]) < 0.001
+    assert abs(drift[3]) < np.radians(1)
