@@ -14,7 +14,7 @@ import numpy as np
 from srlab.attribution import first_failure, true_stage
 from srlab.controller import SelfReplayController
 from srlab.demo import reconstruct_held
-from srlab.geometry import pose_error
+from srlab.geometry import compose, pose_error
 from srlab.labels import velocity_limits
 from srlab.perturb import Disturbance, Perturbations
 from srlab.pictures import side_by_side, upscale
@@ -61,6 +61,13 @@ def run_episode(task, robot, controller: SelfReplayController, placement, max_st
                 continue
             alignment = {"stage": j, "step": robot.steps, "position_error_mm": 1000 * position,
                          "yaw_error_deg": math.degrees(yaw), "inside_tolerance": inside}
+            if demo.held is not None and demo.held[j]:
+                # ...and from the gripper to where the demo's gripper was (its offset from the
+                # reference): which of the two the networks learnt to align, for diagnosis.
+                offset = compose(robot.body_pose(demo.references[j]), demo.bottleneck_offsets[j])
+                grip_position, grip_yaw = pose_error(robot.pose(), offset)
+                alignment.update(gripper_position_error_mm=1000 * grip_position,
+                                 gripper_yaw_error_deg=math.degrees(grip_yaw))
             alignments.append(alignment)
             if disturbance is not None:
                 disturbance.stage_starts(j)
