@@ -40,6 +40,7 @@ from torch.utils.data import DataLoader
 from srlab.collect import RandomCollector
 from srlab.datamodule import EpochShuffle, FrameDataset, shuffle_others
 from srlab.dataset import DatasetError
+from srlab.demo import reconstruct_held
 from srlab.geometry import wrap_angle
 from srlab.labels import reach_action, reached, relative_bottleneck
 from srlab.seeding import COLLECT, generator
@@ -139,7 +140,7 @@ class ActiveCollector(RandomCollector):
     def box(self, stage: int) -> tuple[np.ndarray, np.ndarray]:
         """(low, high) of (dx, dy, dz, dyaw) offsets from the bottleneck that are searched."""
         cfg = self.cfg
-        bottleneck = self.demo.bottleneck_poses[stage]
+        bottleneck = self.bottleneck(stage)
         half_yaw = math.radians(cfg.yaw_range_deg) / 2
         xy = np.asarray(cfg.xy_range, float)
         dz = max(0.0, cfg.z_max - bottleneck[2])
@@ -147,14 +148,14 @@ class ActiveCollector(RandomCollector):
 
     def random_offsets(self, stage: int, rng: np.random.Generator, n: int) -> np.ndarray:
         """(n, 4) offsets drawn as the random collector draws its start poses (near and far)."""
-        bottleneck = self.demo.bottleneck_poses[stage]
-        starts = np.array([self.sample_start(stage, 0, rng) for _ in range(n)])
+        bottleneck = self.bottleneck(stage)
+        starts = np.array([self.start_around_bottleneck(stage, rng) for _ in range(n)])
         offsets = starts - bottleneck
         offsets[:, 3] = wrap_angle(offsets[:, 3])
         return offsets
 
     def to_pose(self, stage: int, offset: np.ndarray) -> np.ndarray:
-        bottleneck = self.demo.bottleneck_poses[stage]
+        bottleneck = self.bottleneck(stage)
         pose = bottleneck + offset
         pose[3] = wrap_angle(pose[3])
         low, high = np.asarray(self.robot.cfg.workspace_low), np.asarray(self.robot.cfg.workspace_high)
@@ -235,7 +236,7 @@ class ActiveCollector(RandomCollector):
                                  for _ in range(views)]
             flat = self.errors(np.concatenate(copies), np.tile(poses, (views + 1, 1)), stage)
             return flat.reshape(views + 1, len(images)).mean(axis=0)
-        rel = relative_bottleneck(poses, np.repeat(self.demo.bottleneck_poses[stage][None],
+        rel = relative_bottleneck(poses, np.repeat(self.bottleneck(stage)[None],
                                                    len(poses), axis=0))
         out = self.model.predict(images)
         action = out["action"][:, 0]
@@ -255,6 +256,8 @@ class ActiveCollector(RandomCollector):
     # -- the whole collection ---------------------------------------------------------------------
     def run(self, progress_bar=None) -> dict:
         robot, demo = self.robot, self.demo
+        if self.cfg.regrasps:
+            reconstruct_held(demo, self.task, robot)  # (demo files from before it was kept)
         resumed = self.store.load_state()
         if resumed is None:
             robot.reset(demo.placement)
@@ -299,8 +302,10 @@ class ActiveCollector(RandomCollector):
         # (an explicit frame budget smaller than the random cycles' frames ends them early)
         while state["index"] < cycles and not (
                 cfg.frames_per_stage and self.store.frames(j) >= cfg.frames_per_stage):
+            if self.regrasp_due(j, state["index"], cycles):
+                self.regrasp(j, state["index"], state)
             self.record_return(j, state["index"], self.sample_start(j, state["index"]), others,
-                               {"kind": "random"})
+                               {"kind": "random", "grasp": self.regrasped.get(j, 0)})
             state["index"] += 1
             self._save(state)
         if state["active"] is None:
@@ -430,7 +435,7 @@ class ActiveCollector(RandomCollector):
         images, recorded = np.array(images, dtype=np.uint8), np.array(recorded)
         masks = np.array(masks, dtype=np.uint8)
         k = state["index"]
-        self.store.write(j, k, images, recorded, self.demo.bottleneck_poses[j], masks,
+        self.store.write(j, k, images, recorded, self.bottleneck(j), masks,
                          {"kind": "active_visit"})
         self.advance(j)
         state["index"] = k + 1

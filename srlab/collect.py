@@ -14,13 +14,18 @@ import math
 import numpy as np
 
 from srlab.config import CollectorConfig, LabelConfig
-from srlab.dataset import TrajectoryStore
-from srlab.demo import Demo
-from srlab.geometry import wrap_angle
+from srlab.dataset import DatasetError, TrajectoryStore
+from srlab.demo import Demo, reconstruct_held
+from srlab.geometry import compose, wrap_angle
 from srlab.labels import reach_velocity, relative_bottleneck, velocity_limits
-from srlab.seeding import COLLECT, generator
+from srlab.seeding import COLLECT, REGRASP, generator
+from srlab.task import reversed_actions
 
 log = logging.getLogger(__name__)
+
+
+class CollectionError(DatasetError):
+    """Collection cannot go on in this scene (the trajectories so far are kept)."""
 
 
 class RandomCollector:
@@ -34,8 +39,10 @@ class RandomCollector:
         self.seed = seed
         self.limits = velocity_limits(robot.cfg.max_linear_speed, robot.cfg.max_yaw_rate)
         self.progress_bar = None  # a tqdm bar counting trajectory files, while run() runs
-        # Per stage >= 1: where the previous stage's replayed interaction left the gripper.
+        # Per stage >= 1: where the previous stage's replayed interaction (or the last
+        # re-grasp) left the gripper, and how many re-grasps the stage has had.
         self.interaction_ends: dict[int, np.ndarray] = {}
+        self.regrasped: dict[int, int] = {}
 
     # -- start poses ---------------------------------------------------------------------------
     @property
@@ -50,7 +57,6 @@ class RandomCollector:
         (or from ``rng`` if given)."""
         cfg = self.cfg
         rng = generator(self.seed, COLLECT, stage, index) if rng is None else rng
-        bottleneck = self.demo.bottleneck_poses[stage]
         low, high = np.asarray(self.robot.cfg.workspace_low), np.asarray(self.robot.cfg.workspace_high)
         end = self.interaction_ends.get(stage)
         if end is not None and index < cfg.interaction_end_starts:
@@ -64,6 +70,13 @@ class RandomCollector:
             pose[3] = wrap_angle(pose[3])
             pose[:3] = np.clip(pose[:3], low, high)
             return pose
+        return self.start_around_bottleneck(stage, rng)
+
+    def start_around_bottleneck(self, stage: int, rng: np.random.Generator) -> np.ndarray:
+        """A start pose (4,) around ``stage``'s bottleneck: in the near box or the far one."""
+        cfg = self.cfg
+        bottleneck = self.bottleneck(stage)
+        low, high = np.asarray(self.robot.cfg.workspace_low), np.asarray(self.robot.cfg.workspace_high)
         if rng.random() < cfg.near_fraction:
             xy_range, z_top, yaw_range = np.full(2, cfg.near_xy), bottleneck[2] + cfg.near_z, self.near_yaw_deg
             z_bottom = bottleneck[2] - cfg.near_z_below
@@ -114,7 +127,7 @@ class RandomCollector:
                       meta: dict | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Go to ``start`` (not recorded), return to the bottleneck recording, write the file;
         returns what was recorded (images, poses, segmentations)."""
-        bottleneck = self.demo.bottleneck_poses[stage]
+        bottleneck = self.bottleneck(stage)
         self.robot.move_to(start)
         images, poses, masks = self.return_to_bottleneck(
             bottleneck, float(self.demo.interaction_actions[stage][0][4]), others)
@@ -133,7 +146,7 @@ class RandomCollector:
     def replay_interaction(self, stage: int, state: dict) -> None:
         """From the bottleneck, replay the demo's interaction: the scene moves to the next stage."""
         robot = self.robot
-        robot.move_to(self.demo.bottleneck_poses[stage])
+        robot.move_to(self.bottleneck(stage))
         for action in self.demo.interaction_actions[stage]:
             robot.step(action)
         state["replays"].append({"stage": stage, "progress_after": self.task.progress(robot),
@@ -143,10 +156,63 @@ class RandomCollector:
                  "stage(s) done", stage, state["replays"][-1]["progress_after"])
 
     def restore_interaction_ends(self, state: dict) -> None:
-        """After a resume: where each replay left the gripper (saved with the state)."""
+        """After a resume: where each replay (or the last re-grasp) left the gripper, and how
+        many re-grasps each stage had (saved with the state)."""
         for replay in state["replays"]:
             if "end_pose" in replay:
                 self.interaction_ends[replay["stage"] + 1] = np.asarray(replay["end_pose"])
+        for stage, regrasp in state.get("regrasps", {}).items():
+            self.regrasped[int(stage)] = regrasp["count"]
+            self.interaction_ends[int(stage)] = np.asarray(regrasp["end_pose"])
+
+    # -- grasps other than the demo's ------------------------------------------------------------
+    def bottleneck(self, stage: int) -> np.ndarray:
+        """(4,) the bottleneck the stage's returns go to: the demo's; after a re-grasp, where
+        the gripper must be to hold the object where the demo had it (the true poses)."""
+        if self.regrasped.get(stage):
+            return self.demo.true_bottleneck(self.robot, stage)
+        return self.demo.bottleneck_poses[stage]
+
+    def regrasp_due(self, stage: int, index: int, span: int) -> bool:
+        """Whether re-grasp number ``regrasped + 1`` comes before return ``index`` of the
+        ``span`` returns the grasps share (evenly) in a stage entered holding an object."""
+        held = self.demo.held
+        if not self.cfg.regrasps or stage == 0 or not held or not held[stage] \
+                or held[stage - 1] == held[stage]:
+            return False
+        n = self.regrasped.get(stage, 0) + 1
+        return n <= self.cfg.regrasps and index == round(n * span / (self.cfg.regrasps + 1))
+
+    def regrasp(self, stage: int, index: int, state: dict) -> None:
+        """Put the held object back (the grasp's interaction run backwards, from where it
+        ended), take it again from the grasp's bottleneck moved by a random offset, and go on
+        collecting with the object held that way. Saved with the state."""
+        robot, demo, cfg = self.robot, self.demo, self.cfg
+        grasp = demo.interaction_actions[stage - 1]
+        rng = generator(self.seed, COLLECT, REGRASP, stage, index)
+        offset = np.array([*rng.uniform(-1, 1, 2) * cfg.regrasp_xy, 0.0,
+                           rng.uniform(-0.5, 0.5) * math.radians(cfg.regrasp_yaw_deg)])
+        for attempt in (offset, np.zeros(4)):
+            robot.move_to(self.interaction_ends[stage])
+            for action in reversed_actions(grasp):
+                robot.step(action)
+            robot.move_to(compose(demo.bottleneck_poses[stage - 1], attempt))
+            for action in grasp:
+                robot.step(action)
+            if robot.touching_gripper(demo.held[stage]) and self.task.progress(robot) >= stage:
+                break
+            log.warning("stage %d: the re-grasp from offset %s failed; taking the demo's grasp",
+                        stage, np.round(attempt, 4).tolist())
+        else:
+            raise CollectionError(f"stage {stage}: re-grasping {demo.held[stage]} failed twice "
+                                  "(collector.regrasps=0 collects with the demo's grasp only)")
+        n = self.regrasped.get(stage, 0) + 1
+        self.regrasped[stage] = n
+        self.interaction_ends[stage] = robot.pose()
+        state.setdefault("regrasps", {})[str(stage)] = {
+            "count": n, "end_pose": [float(v) for v in robot.pose()],
+            "offset": [float(v) for v in offset]}
+        self.store.save_state(state, robot.get_state())
 
     @classmethod
     def from_config(cls, cfg, task, robot, demo, store):
@@ -158,6 +224,8 @@ class RandomCollector:
     def run(self, progress_bar=None) -> dict:
         """Collect every stage, resuming from the store's checkpoint. Returns a summary."""
         robot, demo = self.robot, self.demo
+        if self.cfg.regrasps:
+            reconstruct_held(demo, self.task, robot)  # (demo files from before it was kept)
         resumed = self.store.load_state()
         if resumed is None:
             # The operator's one reset of the scene to the demo configuration.
@@ -180,7 +248,10 @@ class RandomCollector:
             while (state["index"] < self.per_stage if frames_budget is None
                    else self.store.frames(j) < frames_budget):
                 k = state["index"]
-                self.record_return(j, k, self.sample_start(j, k), others)
+                if self.regrasp_due(j, k, self.per_stage):
+                    self.regrasp(j, k, state)
+                self.record_return(j, k, self.sample_start(j, k), others,
+                                   {"grasp": self.regrasped.get(j, 0)})
                 state["index"] = k + 1
                 self.store.save_state(state, robot.get_state())
             self.replay_interaction(j, state)

@@ -209,6 +209,15 @@ class CollectorConfig:
     # stage's replayed interaction left the gripper (the first exactly there, the others
     # within half the near box): the state a test episode begins the stage in.
     interaction_end_starts: int = 0
+    # Stages entered holding an object: besides the demo's grasp, this many more, each taken
+    # again after putting the object back (the grasp replayed backwards), from the grasp's
+    # bottleneck moved by up to +-regrasp_xy (m) and +-regrasp_yaw_deg / 2; the returns are
+    # split evenly among the grasps. Their labels are where the gripper must be to hold the
+    # object where the demo had it, from the simulator's true poses (a privileged label;
+    # 0 turns it off and every label is the demo's bottleneck, as in the paper).
+    regrasps: int = 0
+    regrasp_xy: float = 0.008
+    regrasp_yaw_deg: float = 8.0
     max_steps_per_trajectory: int = 200
     stop_position: float = 0.001  # m: a return ends this close to the bottleneck
     stop_yaw_deg: float = 0.3
@@ -233,6 +242,10 @@ class CollectorConfig:
         _require(0 <= self.near_z_below <= 0.03, "collector.near_z_below", "must be in [0, 0.03] m")
         _require(self.interaction_end_starts >= 0, "collector.interaction_end_starts",
                  "must be >= 0")
+        _require(self.regrasps >= 0, "collector.regrasps", "must be >= 0")
+        _require(0 <= self.regrasp_xy <= 0.02, "collector.regrasp_xy", "must be in [0, 0.02] m")
+        _require(0 <= self.regrasp_yaw_deg <= 45, "collector.regrasp_yaw_deg",
+                 "must be in [0, 45]")
         _require(self.frames_per_stage is None or self.frames_per_stage > 0,
                  "collector.frames_per_stage", "must be > 0 or null")
 

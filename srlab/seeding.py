@@ -11,6 +11,7 @@ import random
 import numpy as np
 
 DEMO, TEST, COLLECT, TRAIN, ORACLE_ERROR, DISTRACTORS, DISTURBANCE = 0, 1, 2, 3, 7, 8, 9
+REGRASP = 12  # sub-stream of COLLECT for the re-grasps' offsets (active.py's is 11)
 
 
 def generator(*key: int) -> np.random.Generator:

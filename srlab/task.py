@@ -145,3 +145,15 @@ class Task(ABC):
     def success(self, sim) -> bool:
         """The task's success predicate, from simulator state."""
         return self.progress(sim) == self.num_stages
+
+
+def reversed_actions(actions: np.ndarray) -> np.ndarray:
+    """(T, 5) the interaction ``actions`` run backwards: each velocity negated, the grip held
+    as it was before that step, so a grasp-and-lift becomes a lower-and-let-go that ends where
+    the grasp began."""
+    actions = np.asarray(actions, float)
+    grips = np.concatenate([[actions[0, 4]], actions[:-1, 4]])
+    out = np.empty_like(actions)
+    out[:, :4] = -actions[::-1, :4]
+    out[:, 4] = grips[::-1]
+    return out

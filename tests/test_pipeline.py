@@ -95,8 +95,9 @@ ACTIVE = ("collector=active", "collector.random_cycles=3", "collector.population
 
 
 @pytest.mark.parametrize("collector",
-                         [("collector=random",), ACTIVE, (*ACTIVE, "collector.visits=tour")],
-                         ids=["random", "active", "active-tour"])
+                         [("collector=random",), ACTIVE, (*ACTIVE, "collector.visits=tour"),
+                          ("collector=random", "collector.regrasps=2")],
+                         ids=["random", "active", "active-tour", "random-regrasps"])
 def test_sigkill_mid_collection_then_rerun_gives_the_same_dataset(tmp_path, collector):
     per_stage = 10
     args = ("budget=smoke", "logger=none", f"budget.trajectories_per_stage={per_stage}", *collector)
@@ -173,3 +174,26 @@ def test_the_first_returns_of_a_stage_start_where_the_last_interaction_left_the_
     again = RandomCollector(cfg.collector, cfg.labels, task, robot, demo, store, 3, 0)
     again.run()
     np.testing.assert_allclose(again.interaction_ends[1], end)
+
+
+def test_regrasps_hold_the_object_another_way_and_label_where_it_must_go(world, tmp_path):
+    cfg, task, robot = world("task=cup", "collector=random", "collector.regrasps=1")
+    demo = ScriptedOperator(task, robot).demonstrate(task.sample_placement(demo_rng(0)), 0)
+    store = TrajectoryStore(tmp_path)
+    collector = RandomCollector(cfg.collector, cfg.labels, task, robot, demo, store, 4, 0)
+    summary = collector.run()
+    assert [r["progress_after"] for r in summary["replays"]] == [1, 2]
+    files = [read_npz(store.path(1, k)) for k in range(4)]
+    assert [meta["grasp"] for _, meta in files] == [0, 0, 1, 1]
+    for arrays, meta in files[:2]:  # the demo's grasp: the demo's bottleneck
+        np.testing.assert_array_equal(arrays["bottleneck"], demo.bottleneck_poses[1])
+    # The other grasp: its own bottleneck, where the cup stands on the plate as in the demo.
+    moved = files[2][0]["bottleneck"]
+    np.testing.assert_allclose(moved, files[3][0]["bottleneck"], atol=1e-4)
+    assert np.linalg.norm(moved[:3] - demo.bottleneck_poses[1][:3]) > 5e-4
+    np.testing.assert_allclose(moved, demo.true_bottleneck(robot, 1), atol=1e-4)
+    # Stage 0 returns are never re-grasped; a resumed collector knows what was done.
+    assert all(read_npz(store.path(0, k))[1]["grasp"] == 0 for k in range(4))
+    again = RandomCollector(cfg.collector, cfg.labels, task, robot, demo, store, 4, 0)
+    again.run()
+    assert again.regrasped == {1: 1}
