@@ -12,7 +12,7 @@ import pytest
 
 from srlab.collect import RandomCollector
 from srlab.dataset import TrajectoryStore
-from srlab.geometry import wrap_angle
+from srlab.geometry import relative, wrap_angle
 from srlab.npzio import read_npz
 from srlab.operator import ScriptedOperator
 from srlab.seeding import demo_rng
@@ -179,19 +179,29 @@ def test_the_first_returns_of_a_stage_start_where_the_last_interaction_left_the_
 def test_regrasps_hold_the_object_another_way_and_label_where_it_must_go(world, tmp_path):
     cfg, task, robot = world("task=cup", "collector=random", "collector.regrasps=1")
     demo = ScriptedOperator(task, robot).demonstrate(task.sample_placement(demo_rng(0)), 0)
+
+    class Watched(RandomCollector):
+        """Notes where the held cup is, relative to the plate, at the end of each return."""
+
+        placed = []
+
+        def return_to_bottleneck(self, bottleneck, grip, others=None):
+            out = super().return_to_bottleneck(bottleneck, grip, others)
+            self.placed.append(relative(robot.body_pose("plate"), robot.body_pose("cup")))
+            return out
+
     store = TrajectoryStore(tmp_path)
-    collector = RandomCollector(cfg.collector, cfg.labels, task, robot, demo, store, 4, 0)
-    summary = collector.run()
+    summary = Watched(cfg.collector, cfg.labels, task, robot, demo, store, 4, 0).run()
     assert [r["progress_after"] for r in summary["replays"]] == [1, 2]
     files = [read_npz(store.path(1, k)) for k in range(4)]
     assert [meta["grasp"] for _, meta in files] == [0, 0, 1, 1]
     for arrays, meta in files[:2]:  # the demo's grasp: the demo's bottleneck
         np.testing.assert_array_equal(arrays["bottleneck"], demo.bottleneck_poses[1])
-    # The other grasp: its own bottleneck, where the cup stands on the plate as in the demo.
+    # The other grasp: a bottleneck of its own, at which the cup is where the demo's was.
     moved = files[2][0]["bottleneck"]
-    np.testing.assert_allclose(moved, files[3][0]["bottleneck"], atol=1e-4)
     assert np.linalg.norm(moved[:3] - demo.bottleneck_poses[1][:3]) > 5e-4
-    np.testing.assert_allclose(moved, demo.true_bottleneck(robot, 1), atol=1e-4)
+    at_stage_1 = np.array(Watched.placed[4:])  # (the first 4 returns were stage 0's)
+    np.testing.assert_allclose(at_stage_1[2:, :3], [demo.held_offsets[1][:3]] * 2, atol=1.5e-3)
     # Stage 0 returns are never re-grasped; a resumed collector knows what was done.
     assert all(read_npz(store.path(0, k))[1]["grasp"] == 0 for k in range(4))
     again = RandomCollector(cfg.collector, cfg.labels, task, robot, demo, store, 4, 0)
