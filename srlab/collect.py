@@ -18,7 +18,7 @@ from srlab.dataset import DatasetError, TrajectoryStore
 from srlab.demo import Demo, reconstruct_held
 from srlab.geometry import compose, wrap_angle
 from srlab.labels import reach_velocity, relative_bottleneck, velocity_limits
-from srlab.seeding import COLLECT, REGRASP, generator
+from srlab.seeding import COLLECT, REGRASP, RETURN_NOISE, generator
 from srlab.task import reversed_actions
 
 log = logging.getLogger(__name__)
@@ -105,12 +105,20 @@ class RandomCollector:
         return [o.body for o in self.task.objects if o.body not in keep]
 
     def return_to_bottleneck(self, bottleneck: np.ndarray, grip: float,
-                             others: list[str] | None = None):
+                             others: list[str] | None = None,
+                             rng: np.random.Generator | None = None):
         """Drive back under the reaching controller; returns images, poses and segmentations
-        (0 table, 1 ``others``, 2 anything else: the reference, a held object, the gripper)."""
+        (0 table, 1 ``others``, 2 anything else: the reference, a held object, the gripper).
+
+        With ``collector.return_noise`` and an ``rng``, the executed command is the
+        controller's plus a slowly varying disturbance of that fraction of its size (so it
+        fades as the bottleneck nears): the returns wander instead of running straight, and
+        the frames near the bottleneck are reached from every side. Labels come from the
+        poses, so they stay exact (DART, Laskey et al. 2017)."""
         robot = self.robot
         images, poses, masks = [], [], []
         stop_yaw = math.radians(self.cfg.stop_yaw_deg)
+        noise = np.zeros(4)
         for _ in range(self.cfg.max_steps_per_trajectory):
             pose = robot.pose()
             images.append(robot.observe())
@@ -120,6 +128,11 @@ class RandomCollector:
             if np.linalg.norm(rel[:3]) < self.cfg.stop_position and abs(rel[3]) < stop_yaw:
                 break
             velocity = reach_velocity(rel, self.labels, self.limits)[0]
+            if self.cfg.return_noise and rng is not None:
+                # An Ornstein-Uhlenbeck disturbance (correlation time about 0.25 s).
+                noise = 0.8 * noise + 0.6 * rng.standard_normal(4)
+                size = np.array([np.linalg.norm(velocity[:3])] * 3 + [abs(velocity[3])])
+                velocity = velocity + self.cfg.return_noise * size * noise
             robot.step(np.append(velocity, grip))
         return np.array(images, dtype=np.uint8), np.array(poses), np.array(masks, dtype=np.uint8)
 
@@ -130,7 +143,8 @@ class RandomCollector:
         bottleneck = self.bottleneck(stage)
         self.robot.move_to(start)
         images, poses, masks = self.return_to_bottleneck(
-            bottleneck, float(self.demo.interaction_actions[stage][0][4]), others)
+            bottleneck, float(self.demo.interaction_actions[stage][0][4]), others,
+            generator(self.seed, COLLECT, RETURN_NOISE, stage, index))
         self.store.write(stage, index, images, poses, bottleneck, masks, meta)
         self.advance(stage)
         return images, poses, masks

@@ -215,6 +215,9 @@ class CollectorConfig:
     # split evenly among the grasps. Their labels are where the gripper must be to hold the
     # object where the demo had it, from the simulator's true poses (a privileged label;
     # 0 turns it off and every label is the demo's bottleneck, as in the paper).
+    # The returns' commands disturbed by this fraction of their size (DART; labels stay
+    # exact): the bottleneck reached from every side, not along straight lines only.
+    return_noise: float = 0.0
     regrasps: int = 0
     regrasp_xy: float = 0.008
     regrasp_yaw_deg: float = 8.0
@@ -243,6 +246,7 @@ class CollectorConfig:
         _require(self.interaction_end_starts >= 0, "collector.interaction_end_starts",
                  "must be >= 0")
         _require(self.regrasps >= 0, "collector.regrasps", "must be >= 0")
+        _require(0 <= self.return_noise <= 2, "collector.return_noise", "must be in [0, 2]")
         _require(0 <= self.regrasp_xy <= 0.02, "collector.regrasp_xy", "must be in [0, 0.02] m")
         _require(0 <= self.regrasp_yaw_deg <= 45, "collector.regrasp_yaw_deg",
                  "must be in [0, 45]")

@@ -12,6 +12,7 @@ import numpy as np
 
 DEMO, TEST, COLLECT, TRAIN, ORACLE_ERROR, DISTRACTORS, DISTURBANCE = 0, 1, 2, 3, 7, 8, 9
 REGRASP = 12  # sub-stream of COLLECT for the re-grasps' offsets (active.py's is 11)
+RETURN_NOISE = 13  # sub-stream of COLLECT for the disturbances of collector.return_noise
 
 
 def generator(*key: int) -> np.random.Generator:

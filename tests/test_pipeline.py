@@ -185,8 +185,8 @@ def test_regrasps_hold_the_object_another_way_and_label_where_it_must_go(world, 
 
         placed = []
 
-        def return_to_bottleneck(self, bottleneck, grip, others=None):
-            out = super().return_to_bottleneck(bottleneck, grip, others)
+        def return_to_bottleneck(self, bottleneck, grip, others=None, rng=None):
+            out = super().return_to_bottleneck(bottleneck, grip, others, rng)
             self.placed.append(relative(robot.body_pose("plate"), robot.body_pose("cup")))
             return out
 
@@ -207,3 +207,29 @@ def test_regrasps_hold_the_object_another_way_and_label_where_it_must_go(world, 
     again = RandomCollector(cfg.collector, cfg.labels, task, robot, demo, store, 4, 0)
     again.run()
     assert again.regrasped == {1: 1}
+
+
+def test_noisy_returns_wander_but_still_end_at_the_bottleneck(world, tmp_path):
+    runs = {}
+    for name, noise in (("straight", 0.0), ("noisy", 0.5), ("noisy again", 0.5)):
+        cfg, task, robot = world("task=cup", "collector=random", f"collector.return_noise={noise}")
+        demo = ScriptedOperator(task, robot).demonstrate(task.sample_placement(demo_rng(0)), 0)
+        store = TrajectoryStore(tmp_path / name)
+        RandomCollector(cfg.collector, cfg.labels, task, robot, demo, store, 3, 0).run()
+        runs[name] = store
+    assert runs["noisy"].fingerprint() == runs["noisy again"].fingerprint()
+    straight, noisy = runs["straight"].load(), runs["noisy"].load()
+    # Same starts, longer and no longer straight paths: the heading to the bottleneck turns.
+    assert len(noisy) > len(straight)
+
+    def heading_spread(frames):
+        rel = relative(frames.poses, frames.bottlenecks)
+        unit = rel[:, :3] / np.linalg.norm(rel[:, :3], axis=1, keepdims=True).clip(1e-9)
+        first = frames.trajectories == frames.trajectories[0]
+        far = np.linalg.norm(rel[:, :3], axis=1) > 0.01
+        return np.degrees(np.arccos(np.clip(unit[first & far] @ unit[first & far][0], -1, 1))).max()
+
+    assert heading_spread(straight) < 5 < heading_spread(noisy)
+    last = np.flatnonzero(np.diff(noisy.trajectories, append=-1))
+    gap = np.linalg.norm(noisy.poses[last, :3] - noisy.bottlenecks[last, :3], axis=1)
+    assert gap.max() < 0.002
