@@ -30,19 +30,22 @@ y axis. Only translation and yaw are ever commanded: the weld holds roll and pit
       <freejoint name="gripper_free"/>
       <inertial pos="0 0 0.1" mass="0.6" diaginertia="0.002 0.002 0.002"/>
       <!-- The palm sits above the camera and the fingers are long and thin, so the camera,
-           mounted 6 cm behind the fingers and looking straight down, sees past them in every
-           direction; only the finger tips and a held object enter its view. -->
+           mounted 4 cm behind and 5 cm beside the fingers, under the palm's end, and looking
+           straight down, sees past them in every direction. Beside rather than centred: at a
+           later stage's bottleneck the held object hangs straight above its target (the blade
+           over the slot, the hammer's head over the button), and a centred camera saw little
+           of the target round it (12 to 16 pixels for hammer and cut; now 96 and 58). -->
       <geom name="palm" type="box" size="0.012 0.058 0.008" pos="0 0 0.118"/>
       <geom name="wrist" type="box" size="0.012 0.012 0.03" pos="0 0 0.156"/>
-      <geom name="camera_arm" class="gripper_visual" type="box" size="0.03 0.006 0.005"
-            pos="-0.035 0 0.118"/>
+      <geom name="camera_arm" class="gripper_visual" type="box" size="0.022 0.006 0.004"
+            pos="-0.02 0.05 0.106"/>
       <geom name="camera_body" class="gripper_visual" type="box" size="0.012 0.014 0.01"
-            pos="-0.065 0 0.104" rgba="0.1 0.1 0.1 1"/>
+            pos="-0.045 0.05 0.1" rgba="0.1 0.1 0.1 1"/>
       <!-- A 100 degree field of view: from the start pose, 15 cm above the table, it sees the
            whole 30 x 20 cm placement area, and after a lift it still sees most of the table,
            so the next stage's object is in view wherever it was placed. Image up is the
            gripper's +x. -->
-      <camera name="wrist" pos="-0.06 0 0.09" xyaxes="0 -1 0 1 0 0" fovy="100"/>
+      <camera name="wrist" pos="-0.04 0.05 0.09" xyaxes="0 -1 0 1 0 0" fovy="100"/>
       <site name="tcp" size="0.004" rgba="1 0 0 0" group="3"/>
       <body name="left_finger" gravcomp="1">
         <joint name="left_finger" class="finger_joint" axis="0 1 0"/>
