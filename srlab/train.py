@@ -9,9 +9,12 @@ hyperparameters only); the resume checkpoint is then removed.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import shutil
+import signal
 import sys
+import threading
 import time
 import zipfile
 from pathlib import Path
@@ -110,14 +113,19 @@ def train(cfg: Config, run_dir: Path, num_stages: int, logger=None) -> dict:
         check_checkpoint(resume)
         log.info("training resumes from %s", resume)
     start = time.perf_counter()
-    try:
-        trainer.fit(module, datamodule=datamodule,
-                    ckpt_path=str(resume) if resume.exists() else None)
-    except SystemExit:
-        # Lightning turns Ctrl-C into sys.exit(1) after its own shutdown; it is an interrupt.
-        if trainer.interrupted:
-            raise KeyboardInterrupt from None
-        raise
+    with _ctrl_c_noted() as ctrl_c:
+        try:
+            trainer.fit(module, datamodule=datamodule,
+                        ckpt_path=str(resume) if resume.exists() else None)
+        except SystemExit:
+            # Lightning turns Ctrl-C into sys.exit(1) after its own shutdown; it is an interrupt.
+            if trainer.interrupted:
+                raise KeyboardInterrupt from None
+            raise
+    if ctrl_c.is_set():
+        # A Ctrl-C that landed in a finaliser is printed and swallowed by Python, and the fit
+        # went on; it was still asked for, so the networks are not written.
+        raise KeyboardInterrupt
     seconds = time.perf_counter() - start
     trainer.save_checkpoint(run_dir / POLICY_FILE, weights_only=True)
     shutil.rmtree(resume.parent, ignore_errors=True)
@@ -129,6 +137,27 @@ def train(cfg: Config, run_dir: Path, num_stages: int, logger=None) -> dict:
             "val_frames": len(datamodule.val_set), "seconds": seconds,
             "samples_per_second": samples / seconds if seconds > 0 else None,
             "final_metrics": metrics}
+
+
+@contextlib.contextmanager
+def _ctrl_c_noted():
+    """Notes every Ctrl-C in an event and raises KeyboardInterrupt as Python's own handler does."""
+    noted = threading.Event()
+    if threading.current_thread() is not threading.main_thread():
+        yield noted
+        return
+
+    def handler(signum, frame):
+        noted.set()
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield noted
+    finally:
+        # Lightning ignores further Ctrl-C while it shuts down; leave that as it set it.
+        if signal.getsignal(signal.SIGINT) is handler:
+            signal.signal(signal.SIGINT, previous)
 
 
 def load_policy(cfg: Config, run_dir: Path):

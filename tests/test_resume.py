@@ -56,7 +56,7 @@ def test_resumed_training_ends_with_the_same_weights_and_evaluation(collected, u
     assert resume.exists() and proc.poll() is None, "the signal must land during training"
     proc.send_signal(sig)
     _, stderr = proc.communicate(timeout=60)
-    assert not (run_dir / "policy.ckpt").exists() and resume.exists()
+    assert not (run_dir / "policy.ckpt").exists() and resume.exists(), stderr[-2000:]
     if sig == signal.SIGINT:
         assert proc.returncode == 130
         assert f"python -m srlab resume={run_dir}" in stderr and "Traceback" not in stderr
