@@ -38,7 +38,7 @@ import torch
 from torch.utils.data import DataLoader
 
 from srlab.collect import RandomCollector
-from srlab.datamodule import EpochShuffle, FrameDataset, shuffle_others
+from srlab.datamodule import Augmentation, EpochShuffle, FrameDataset, shuffle_others
 from srlab.dataset import DatasetError
 from srlab.demo import reconstruct_held
 from srlab.geometry import wrap_angle
@@ -177,7 +177,7 @@ class ActiveCollector(RandomCollector):
         index = np.flatnonzero(frames.stages == stage)
         frames.stages = np.zeros_like(frames.stages)
         data = FrameDataset(frames, index, self.labels, self.limits, self.tolerance,
-                            self.run_cfg.network.shuffle_others, seed=self.seed * 1000 + stage)
+                            Augmentation.of(self.run_cfg.network), seed=self.seed * 1000 + stage)
         torch.manual_seed(int(generator(self.seed, COLLECT, ACTIVE, stage, round_).integers(2**31)))
         if self.model is None:
             self.model = self._new_model()

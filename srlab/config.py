@@ -330,6 +330,12 @@ class NetworkConfig:
     # pasted elsewhere (srlab.datamodule.shuffle_others; masks from the simulator's
     # segmentation). 0 trains on the frames exactly as the paper does.
     shuffle_others: float = 0.8
+    # Every training frame's brightness, colour balance and a brightness ramp changed by up to
+    # this fraction (srlab.datamodule.jitter_colours): for a moved light. 0: off (the paper).
+    colour_jitter: float = 0.0
+    # Share of training frames given 1 to 4 flat shapes of any colour on the table (pixels
+    # from the simulator's segmentation): for distractors. 0: off (the paper).
+    distractors: float = 0.0
 
     def __post_init__(self) -> None:
         _require(self.lr > 0, "network.lr", "must be > 0")
@@ -343,6 +349,8 @@ class NetworkConfig:
         _require(0 <= self.val_fraction < 1, "network.val_fraction", "must be in [0, 1)")
         _require(0 < self.reached_threshold < 1, "network.reached_threshold", "must be in (0, 1)")
         _require(0 <= self.shuffle_others <= 1, "network.shuffle_others", "must be in [0, 1]")
+        _require(0 <= self.colour_jitter < 1, "network.colour_jitter", "must be in [0, 1)")
+        _require(0 <= self.distractors <= 1, "network.distractors", "must be in [0, 1]")
         _require(self.reached_agreement >= 0, "network.reached_agreement", "must be >= 0")
         _require(self.reached_frames >= 1, "network.reached_frames", "must be >= 1")
 

@@ -1,9 +1,10 @@
 """A Lightning DataModule over the self-collected dataset, with labels derived from poses.
 
 Batches are dicts:
-    image          (B, H, W, 3) uint8 wrist image, augmented for training (see shuffle_others)
-    stage_image    (B, H, W, 3) uint8 the same frame never augmented: what the stage classifier
-                   sees, since the other objects are exactly what tells stages apart
+    image          (B, H, W, 3) uint8 wrist image, augmented for training (:class:`Augmentation`)
+    stage_image    (B, H, W, 3) uint8 the same frame, its other objects never shuffled: what the
+                   stage classifier sees, since the other objects are what tells stages apart
+                   (colour jitter and pasted distractors it gets as the image does)
     stage          (B,) int64
     action         (B, 4) float32, the reaching label in [-1, 1] (fractions of the limits)
     reached        (B,) float32 in {0, 1}
@@ -18,6 +19,7 @@ uninterrupted one would.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import lightning as L
@@ -54,14 +56,91 @@ def shuffle_others(image: np.ndarray, segments: np.ndarray, rng: np.random.Gener
     return out
 
 
+def jitter_colours(image: np.ndarray, amount: float, rng: np.random.Generator) -> np.ndarray:
+    """Scale brightness by up to ``amount`` (a fraction), each channel by up to a further third
+    of it, and multiply by a linear ramp in a random direction, 1 + up to ``amount`` times the
+    distance from the centre in image widths: what a light moved to another side or made
+    brighter does to a matte scene, to first order.
+
+    image (H, W, 3) uint8."""
+    h, w, _ = image.shape
+    gain = 1 + rng.uniform(-amount, amount) + rng.uniform(-amount, amount, 3) / 3
+    angle = rng.uniform(0, 2 * np.pi)
+    yy, xx = np.mgrid[0:h, 0:w]
+    ramp = ((xx - w / 2) * np.cos(angle) + (yy - h / 2) * np.sin(angle)) / max(h, w)
+    scale = gain[None, None, :] * (1 + rng.uniform(0, amount) * ramp)[..., None]
+    return np.clip(image * scale, 0, 255).astype(np.uint8)
+
+
+def paste_distractors(image: np.ndarray, segments: np.ndarray, rng: np.random.Generator,
+                      most: int = 4) -> np.ndarray:
+    """Paint 1 to ``most`` flat shapes (ellipses and rectangles, 3 to 14 pixels across, of any
+    colour) onto table pixels only, never over an object or the gripper: objects that no task
+    has, as test-time distractors are.
+
+    image (H, W, 3) uint8; segments (H, W) uint8, 0 where the table shows."""
+    table = segments == 0
+    if not table.any():
+        return image
+    out = image.copy()
+    h, w = table.shape
+    yy, xx = np.mgrid[0:h, 0:w]
+    free = np.flatnonzero(table)
+    for _ in range(int(rng.integers(1, most + 1))):
+        cy, cx = divmod(int(free[rng.integers(len(free))]), w)  # centred on the table
+        ry, rx = rng.uniform(1.5, 7, 2)
+        if rng.random() < 0.5:
+            shape = ((yy - cy) / ry) ** 2 + ((xx - cx) / rx) ** 2 <= 1
+        else:
+            shape = (np.abs(yy - cy) <= ry) & (np.abs(xx - cx) <= rx)
+        out[shape & table] = rng.integers(0, 256, 3).astype(np.uint8)
+    return out
+
+
+@dataclass(frozen=True)
+class Augmentation:
+    """What training does to a frame, each drawn per frame with its probability:
+    ``shuffle_others`` (:func:`shuffle_others`, the reaching nets' image only),
+    ``colour_jitter`` (the amount of :func:`jitter_colours`, every frame; 0 off) and
+    ``distractors`` (the share of frames given :func:`paste_distractors`). All 0: the frames
+    exactly as collected, as in the paper."""
+
+    shuffle_others: float = 0.0
+    colour_jitter: float = 0.0
+    distractors: float = 0.0
+
+    @classmethod
+    def of(cls, network) -> "Augmentation":
+        """The augmentation a network config (``cfg.network``) asks for."""
+        return cls(network.shuffle_others, network.colour_jitter, network.distractors)
+
+    def __bool__(self) -> bool:
+        return bool(self.shuffle_others or self.colour_jitter or self.distractors)
+
+    def apply(self, image: np.ndarray, segments: np.ndarray,
+              rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """(the reaching nets' image, the stage net's image) of one frame."""
+        stage_image = image
+        if self.distractors and rng.random() < self.distractors:
+            stage_image = paste_distractors(stage_image, segments, rng)
+        if self.colour_jitter:
+            stage_image = jitter_colours(stage_image, self.colour_jitter, rng)
+        image = stage_image
+        if self.shuffle_others and rng.random() < self.shuffle_others:
+            # The shapes and the light stay; only where the other objects are changes.
+            image = shuffle_others(image, segments, rng)
+        return image, stage_image
+
+
 class FrameDataset(Dataset):
-    """Frames with their labels; ``augment_prob`` > 0 applies :func:`shuffle_others`, drawn
-    from a stream of its own per (seed, epoch, frame)."""
+    """Frames with their labels, augmented by ``augment`` (:class:`Augmentation`), drawn from
+    a stream of its own per (seed, epoch, frame)."""
 
     def __init__(self, frames: Frames, index: np.ndarray, labels: LabelConfig, limits: np.ndarray,
-                 tolerance: tuple[float, float], augment_prob: float = 0.0, seed: int = 0):
+                 tolerance: tuple[float, float], augment: Augmentation = Augmentation(),
+                 seed: int = 0):
         rel = relative_bottleneck(frames.poses[index], frames.bottlenecks[index])
-        self.augment_prob = augment_prob
+        self.augment = augment
         self.seed = seed
         self.epoch = 0  # set by EpochShuffle at the start of every epoch
         self.segments = frames.segments[index]
@@ -75,13 +154,14 @@ class FrameDataset(Dataset):
         return len(self.stage)
 
     def __getitem__(self, i):
-        image = original = self.images[i]
-        if self.augment_prob:
+        image = stage_image = self.images[i]
+        if self.augment:
             rng = generator(self.seed, TRAIN, 1, self.epoch, i)
-            if rng.random() < self.augment_prob:
-                image = torch.from_numpy(shuffle_others(image.numpy(), self.segments[i], rng))
-        return {"image": image, "stage_image": original, "stage": self.stage[i], "action": self.action[i],
-                "reached": self.reached[i], "relative_pose": self.relative_pose[i]}
+            image, stage_image = (torch.from_numpy(a) for a in
+                                  self.augment.apply(image.numpy(), self.segments[i], rng))
+        return {"image": image, "stage_image": stage_image, "stage": self.stage[i],
+                "action": self.action[i], "reached": self.reached[i],
+                "relative_pose": self.relative_pose[i]}
 
 
 class EpochShuffle(Sampler):
@@ -105,12 +185,12 @@ class EpochShuffle(Sampler):
 class SelfReplayDataModule(L.LightningDataModule):
     def __init__(self, dataset_dir: Path, labels: LabelConfig, limits: np.ndarray,
                  tolerance: tuple[float, float], batch_size: int, seed: int,
-                 val_fraction: float = 0.1, augment_prob: float = 0.0):
+                 val_fraction: float = 0.1, augment: Augmentation = Augmentation()):
         """``tolerance``: (m, deg) within which a frame counts as at the bottleneck;
-        ``augment_prob``: share of training frames whose other objects are shuffled."""
+        ``augment``: what is done to the training frames (validation frames stay as they are)."""
         super().__init__()
         self.tolerance = tolerance
-        self.augment_prob = augment_prob
+        self.augment = augment
         self.store = TrajectoryStore(dataset_dir)
         self.labels, self.limits = labels, np.asarray(limits, float)
         self.batch_size, self.seed, self.val_fraction = batch_size, seed, val_fraction
@@ -127,7 +207,7 @@ class SelfReplayDataModule(L.LightningDataModule):
         val_traj = rng.choice(trajectories, size=n_val, replace=False)
         is_val = np.isin(frames.trajectories, val_traj)
         self.train_set = FrameDataset(frames, np.flatnonzero(~is_val), self.labels, self.limits,
-                                      self.tolerance, self.augment_prob, self.seed)
+                                      self.tolerance, self.augment, self.seed)
         self.val_set = FrameDataset(frames, np.flatnonzero(is_val), self.labels, self.limits,
                                     self.tolerance)
 

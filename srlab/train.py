@@ -25,7 +25,7 @@ from lightning.pytorch.callbacks import ModelCheckpoint
 
 from callbacks.keypoints import KeypointFigure
 from srlab.config import Config
-from srlab.datamodule import SelfReplayDataModule
+from srlab.datamodule import Augmentation, SelfReplayDataModule
 from srlab.labels import velocity_limits
 
 log = logging.getLogger(__name__)
@@ -96,7 +96,7 @@ def train(cfg: Config, run_dir: Path, num_stages: int, logger=None) -> dict:
         run_dir / "dataset", cfg.labels,
         velocity_limits(cfg.robot.max_linear_speed, cfg.robot.max_yaw_rate),
         (cfg.task.reached_position, cfg.task.reached_yaw_deg), cfg.budget.batch_size, cfg.seed,
-        cfg.network.val_fraction, cfg.network.shuffle_others)
+        cfg.network.val_fraction, Augmentation.of(cfg.network))
     module = build_module(cfg, num_stages)
     resume = run_dir / RESUME_FILE
     # One file, last.ckpt, replaced after every epoch: enough to resume, and one copy on disk.

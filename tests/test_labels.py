@@ -6,7 +6,8 @@ import numpy as np
 from srlab.app import make_controller
 from srlab.config import LabelConfig
 from srlab.controller import SelfReplayController
-from srlab.datamodule import FrameDataset, SelfReplayDataModule, shuffle_others
+from srlab.datamodule import (Augmentation, FrameDataset, SelfReplayDataModule, jitter_colours,
+                              paste_distractors, shuffle_others)
 from srlab.dataset import Frames, TrajectoryStore
 from srlab.labels import reach_action, reach_velocity, reached, relative_bottleneck
 
@@ -51,7 +52,7 @@ def test_shuffle_others_moves_only_the_other_objects():
     assert any(((out == 200).all(-1) & (segments == 0)).any() for out in outs)  # pasted elsewhere
 
 
-def test_the_stage_network_sees_frames_unaugmented():
+def test_the_stage_network_sees_the_other_objects_where_they_are():
     n = 6
     images = np.full((n, 64, 64, 3), 100, np.uint8)
     images[:, 5:15, 5:15] = 200
@@ -60,11 +61,74 @@ def test_the_stage_network_sees_frames_unaugmented():
     poses = np.zeros((n, 4))
     frames = Frames(images, segments, poses, poses + [0.01, 0, 0, 0], np.zeros(n, np.int64),
                     np.arange(n))
-    data = FrameDataset(frames, np.arange(n), LabelConfig(), LIMITS, (0.005, 10), augment_prob=1.0)
+    data = FrameDataset(frames, np.arange(n), LabelConfig(), LIMITS, (0.005, 10),
+                        augment=Augmentation(shuffle_others=1.0))
     items = [data[i] for i in range(n)]
     assert any((item["image"].numpy() != images[0]).any() for item in items)
     for item in items:
         np.testing.assert_array_equal(item["stage_image"].numpy(), images[0])
+
+
+def test_pasted_distractors_cover_only_the_table():
+    rng = np.random.default_rng(0)
+    image = np.full((64, 64, 3), 100, np.uint8)
+    segments = np.zeros((64, 64), np.uint8)
+    image[20:44, 20:44] = 50  # an object, or the gripper
+    segments[20:44, 20:44] = 2
+    outs = [paste_distractors(image, segments, rng) for _ in range(30)]
+    for out in outs:
+        np.testing.assert_array_equal(out[20:44, 20:44], 50)
+    changed = [(out != image).any(-1) for out in outs]
+    assert all(c.any() for c in changed)  # at least one shape, every time
+    # 1 to 4 shapes of at most 14 x 14 pixels: never most of the table.
+    assert max(c.sum() for c in changed) <= 4 * 15 * 15
+    colours = {tuple(out[c][0]) for out, c in zip(outs, changed)}
+    assert len(colours) > 20  # any colour, not a fixed palette
+
+
+def test_colour_jitter_changes_brightness_within_its_amount():
+    rng = np.random.default_rng(1)
+    image = np.full((64, 64, 3), 120, np.uint8)
+    means = []
+    for _ in range(50):
+        out = jitter_colours(image, 0.3, rng).astype(float)
+        # Brightness by up to 30 %, a channel by up to a further 10 %, times a ramp of up to
+        # 30 % of the distance from the centre in image widths (0.71 at a corner).
+        ramp = 0.3 * np.sqrt(0.5)
+        assert 120 * 0.6 * (1 - ramp) - 1 <= out.min() and out.max() <= 120 * 1.4 * (1 + ramp) + 1
+        means.append(out.mean())
+    assert np.std(means) > 5 and abs(np.mean(means) - 120) < 10
+    np.testing.assert_array_equal(jitter_colours(image, 0.0, rng), image)
+
+
+def test_jitter_and_distractors_reach_both_images_and_validation_stays_clean(tmp_path):
+    n = 8
+    images = np.full((n, 64, 64, 3), 100, np.uint8)
+    segments = np.zeros((n, 64, 64), np.uint8)
+    poses = np.zeros((n, 4))
+    frames = Frames(images, segments, poses, poses + [0.01, 0, 0, 0], np.zeros(n, np.int64),
+                    np.arange(n))
+    augment = Augmentation(colour_jitter=0.3, distractors=1.0)
+    data = FrameDataset(frames, np.arange(n), LabelConfig(), LIMITS, (0.005, 10), augment=augment)
+    for i in range(n):
+        item = data[i]
+        # No other objects to shuffle here: the stage net sees what the reaching nets see.
+        np.testing.assert_array_equal(item["image"].numpy(), item["stage_image"].numpy())
+        assert (item["image"].numpy() != images[i]).any()
+        np.testing.assert_array_equal(data[i]["image"].numpy(), item["image"].numpy())  # seeded
+    store = TrajectoryStore(tmp_path / "dataset")
+    for k in range(10):
+        store.write(0, k, images[:2], poses[:2], np.array([0.01, 0, 0, 0]), segments[:2])
+    module = SelfReplayDataModule(tmp_path / "dataset", LabelConfig(), LIMITS, (0.005, 10),
+                                  batch_size=4, seed=0, val_fraction=0.2, augment=augment)
+    module.setup()
+    assert module.train_set.augment == augment and not module.val_set.augment
+
+
+def test_network_augmentation_keys_reach_training():
+    cfg = typed_config("network.colour_jitter=0.2", "network.distractors=0.5",
+                       "network.shuffle_others=0.3")
+    assert Augmentation.of(cfg.network) == Augmentation(0.3, 0.2, 0.5)
 
 
 def test_train_and_validation_split_by_trajectory_never_by_frame(tmp_path):
