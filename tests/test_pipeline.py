@@ -233,3 +233,21 @@ def test_noisy_returns_wander_but_still_end_at_the_bottleneck(world, tmp_path):
     last = np.flatnonzero(np.diff(noisy.trajectories, append=-1))
     gap = np.linalg.norm(noisy.poses[last, :3] - noisy.bottlenecks[last, :3], axis=1)
     assert gap.max() < 0.002
+
+
+def test_the_training_and_test_time_options_run_end_to_end_on_the_smoke_budget(tmp_path):
+    """The reaching and training options that default off, all at once: the run trains,
+    evaluates and records them."""
+    options = ("head=pose_log", "network.lr_schedule=cosine", "network.colour_jitter=0.3",
+               "network.distractors=0.5", "network.reached_frames=2",
+               "collector=random", "collector.return_noise=0.5")
+    result = run_srlab("budget=smoke", "logger=none", "eval.videos=0", *options,
+                       f"hydra.run.dir={tmp_path}")
+    assert result.returncode == 0, result.stderr[-2000:]
+    r = json.loads((tmp_path / "results.json").read_text())
+    assert r["episodes"] == 2 and len(r["per_episode"]) == 2
+    assert r["training"]["epochs"] > 0 and (tmp_path / "policy.ckpt").is_file()
+    composed = "".join(p.read_text() for p in (tmp_path / ".hydra").glob("*/config.yaml"))
+    for key, value in (("colour_jitter", "0.3"), ("distractors", "0.5"), ("return_noise", "0.5"),
+                       ("pose_transform", "log"), ("lr_schedule", "cosine")):
+        assert f"{key}: {value}" in composed, key
