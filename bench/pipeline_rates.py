@@ -53,7 +53,7 @@ def control_fps(cfg, task, robot, demo, steps: int) -> float:
     robot.reset(task.sample_placement(eval_rng(cfg.eval.seed, 0)))
     start = time.perf_counter()
     for _ in range(steps):
-        decision = controller.decide(robot.observe())
+        decision = controller.decide(robot.observe(), height=robot.pose()[2])
         robot.step([*decision.velocity, decision.grip])
     return steps / (time.perf_counter() - start)
 

@@ -37,7 +37,7 @@ def main() -> None:
     controller.reset()
     print("step stage p(stage) | true error mm deg | pi implied mm | r_j | command")
     for t in range(args.steps):
-        d = controller.decide(robot.observe())
+        d = controller.decide(robot.observe(), height=robot.pose()[2])
         bottleneck = demo.true_bottleneck(robot, d.stage)
         position, yaw = pose_error(robot.pose(), bottleneck)
         if t % args.every == 0 or d.reached:

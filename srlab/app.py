@@ -53,7 +53,7 @@ PHASE_ORDER = ("demo", "collect", "train", "eval")
 # the run itself and must match what the run directory was made with.
 TEST_TIME_KEYS = ("phase", "logger", "eval", "budget.eval_episodes", "budget.max_episode_steps",
                   "network.reached_threshold", "network.reached_agreement", "network.stage_gate",
-                  "network.reached_frames")
+                  "network.reached_frames", "network.height")
 
 
 class MissingInput(RuntimeError):
@@ -202,7 +202,7 @@ def make_controller(cfg: Config, policy, demo: Demo) -> SelfReplayController:
     return SelfReplayController(
         policy, demo, velocity_limits(cfg.robot.max_linear_speed, cfg.robot.max_yaw_rate),
         cfg.network.reached_threshold, agreement or None, cfg.labels.gain_linear,
-        cfg.network.stage_gate, cfg.network.reached_frames)
+        cfg.network.stage_gate, cfg.network.reached_frames, cfg.network.height)
 
 
 def eval_robot(cfg: Config, task, robot):

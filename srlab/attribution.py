@@ -72,10 +72,10 @@ class OracleParts:
     def interaction(self, stage: int) -> np.ndarray:
         return self.learned.interaction(stage)
 
-    def decide(self, image: np.ndarray) -> Decision:
+    def decide(self, image: np.ndarray, height: float | None = None) -> Decision:
         learned = None
         if self.parts != set(ORACLE_PARTS):
-            out = self.learned.policy.predict(image)
+            out = self.learned.predict(image, height)
             j = true_stage(self.task, self.robot) if "stage" in self.parts else \
                 self.learned.stage_of(out)
             learned = self.learned.decision(out, j)

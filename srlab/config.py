@@ -323,6 +323,10 @@ class NetworkConfig:
     reached_agreement: float = 2.0
     # ...and only once it said so on this many control steps running (1: at once).
     reached_frames: int = 1
+    # Test time: where the bottleneck's height comes from. learned: the image (the paper);
+    # demo: the demo's bottleneck height, every object standing on the table, against the
+    # robot's own height (kinematics); pi_j and r_j then judge the horizontal offset and yaw.
+    height: str = "learned"
     # Test time: the stage network's argmax runs only over stages up to the one after the last
     # replayed interaction (a stage is completed only by replaying it; going back stays free).
     stage_gate: bool = True
@@ -353,6 +357,8 @@ class NetworkConfig:
         _require(0 <= self.distractors <= 1, "network.distractors", "must be in [0, 1]")
         _require(self.reached_agreement >= 0, "network.reached_agreement", "must be >= 0")
         _require(self.reached_frames >= 1, "network.reached_frames", "must be >= 1")
+        _require(self.height in ("learned", "demo"), "network.height",
+                 f"must be learned or demo, not {self.height!r}")
 
 
 @dataclass

@@ -2,6 +2,11 @@
 
     stage j = argmax n(o);  if r_j(o): replay A_j  else: execute pi_j(o).
 
+With ``height="demo"`` the bottleneck's height comes from the demo instead of the image: every
+object stands on the table, so each stage's bottleneck is at the height the demo's was, and
+the robot knows its own height (kinematics) as a real arm does; pi_j and r_j then judge only
+the horizontal offset and the yaw (``policy.predict(image, dz)``).
+
 The stage is re-predicted every step, so a dropped object sends the robot back a stage. With
 ``stage_gate`` the argmax runs only over the stages the robot can be in: none beyond the one
 after the last interaction it replayed, since a stage is only ever completed by replaying its
@@ -32,13 +37,18 @@ class SelfReplayController:
 
     def __init__(self, policy, demo: Demo, limits: np.ndarray, reached_threshold: float = 0.5,
                  agreement_distance: float | None = None, gain_linear: float = 1.0,
-                 stage_gate: bool = False, reached_frames: int = 1):
+                 stage_gate: bool = False, reached_frames: int = 1, height: str = "learned"):
         """``agreement_distance`` (m): if set, r_j fires only while pi_j agrees the bottleneck
         is that close (its unsaturated command is gain * distance). ``reached_frames``: the
         replay starts only once r_j has said "reached" on that many control steps running,
         the gripper still creeping under pi_j meanwhile (1: at once, as in the paper).
         ``stage_gate``: see the module; call :meth:`reset` at the start of every episode and
-        :meth:`replayed` after every replayed interaction."""
+        :meth:`replayed` after every replayed interaction. ``height``: "learned" (the
+        paper: from the image) or "demo" (see the module; :meth:`decide` then needs the
+        gripper's height)."""
+        if height not in ("learned", "demo"):
+            raise ValueError(f"height must be 'learned' or 'demo', got {height!r}")
+        self.height = height
         self.policy = policy
         self.reached_frames = reached_frames
         self.streak = (None, 0)  # (stage, control steps running that r_stage said reached)
@@ -63,9 +73,18 @@ class SelfReplayController:
         self.furthest = max(self.furthest, stage + 1)
         self.streak = (None, 0)
 
-    def decide(self, image: np.ndarray) -> Decision:
-        out = self.policy.predict(image)
+    def decide(self, image: np.ndarray, height: float | None = None) -> Decision:
+        """``height``: the gripper's height (m, world frame), used with ``height="demo"``."""
+        out = self.predict(image, height)
         return self.decision(out, self.stage_of(out))
+
+    def predict(self, image: np.ndarray, height: float | None = None) -> dict:
+        """The networks' output for ``image``, the bottleneck heights put in if so configured."""
+        if self.height == "learned":
+            return self.policy.predict(image)
+        if height is None:
+            raise ValueError("height='demo' needs the gripper's height at every step")
+        return self.policy.predict(image, dz=self.demo.bottleneck_poses[:, 2] - height)
 
     def stage_of(self, out: dict) -> int:
         """The stage the networks' output ``out`` (of ``policy.predict``) says, gated."""

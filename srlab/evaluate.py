@@ -46,7 +46,7 @@ def run_episode(task, robot, controller: SelfReplayController, placement, max_st
         while robot.steps < max_steps:
             wrist = robot.observe()  # one render serves the controller and the video
             frame(wrist)
-            decision = controller.decide(wrist)
+            decision = controller.decide(wrist, height=robot.pose()[2])
             j = decision.stage
             bottleneck = demo.true_bottleneck(robot, j)
             position, yaw = pose_error(robot.pose(), bottleneck)

@@ -261,6 +261,27 @@ class SelfReplayModule(L.LightningModule):
                        "relative_pose_target": batch["relative_pose"][order]}
         return losses, predictions
 
+    def with_height(self, out: dict[str, torch.Tensor], dz: torch.Tensor) -> dict[str, torch.Tensor]:
+        """``out`` (of :meth:`forward`) with the bottleneck's height above the gripper ``dz``
+        ((S,) or (B, S), m) put in place of the networks' view of it. The pose head: the
+        estimate's dz replaced, its action and reached test derived again. The velocity head:
+        the command's vertical part is the same proportional law on ``dz`` (the linear part
+        clipped by its norm again), and r_j may fire only within the tolerance of that height.
+        """
+        dz = dz.expand(out["action"].shape[:2])
+        if self.head == "pose":
+            pose = out["relative_pose"].clone()
+            pose[..., 2] = dz
+            return {**out, "relative_pose": pose, "action": self.action_from_pose(pose),
+                    "reached_logits": self.reached_logit_from_pose(pose)}
+        velocity = out["action"] * self.limits
+        velocity[..., 2] = self.hparams.gains[0] * dz
+        speed = velocity[..., :3].norm(dim=-1, keepdim=True).clamp_min(1e-12)
+        velocity[..., :3] *= (self.limits[0] / speed).clamp(max=1.0)
+        outside = dz.abs() >= self.hparams.tolerance[0]
+        reached = out["reached_logits"].masked_fill(outside, -torch.inf)
+        return {**out, "action": velocity / self.limits, "reached_logits": reached}
+
     def implied_pose(self, output: torch.Tensor) -> torch.Tensor:
         """(..., 4) the bottleneck pose (m, rad, gripper frame) the reaching output stands for:
         the pose head's estimate, or what the velocity head's command implies through the
@@ -331,18 +352,26 @@ class SelfReplayModule(L.LightningModule):
         return {"optimizer": optimizer, "lr_scheduler": {"scheduler": schedule, "interval": "step"}}
 
     @torch.no_grad()
-    def predict(self, images: np.ndarray | torch.Tensor) -> dict[str, np.ndarray]:
+    def predict(self, images: np.ndarray | torch.Tensor,
+                dz: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """What the controller needs at one control step, for every stage at once.
 
         images: uint8 (B, H, W, 3), or one (H, W, 3) frame, taken as a batch of one ->
         ``stage_probs`` (B, S), ``action`` (B, S, 4) in [-1, 1] (gripper-frame normalised
         velocity per stage's reach policy), ``reached_prob`` (B, S). Runs in eval mode and
         restores the previous mode.
+
+        ``dz`` (S,) or (B, S), m: each stage's bottleneck height above the gripper, known
+        without the image (see :meth:`with_height`); the reaching outputs then take it in
+        place of their own estimate of it.
         """
         was_training = self.training
         self.eval()
         try:
             out = self(self.images_to_input(images))
+            if dz is not None:
+                out = self.with_height(out, torch.as_tensor(dz, dtype=torch.float32,
+                                                             device=self.device))
         finally:
             self.train(was_training)
         return {

@@ -2,6 +2,7 @@
 controller's decision rule."""
 
 import numpy as np
+import pytest
 
 from srlab.app import make_controller
 from srlab.config import LabelConfig
@@ -250,3 +251,31 @@ def test_reached_agreement_and_threshold_from_the_config_reach_the_controller():
                        "labels.gain_linear=10").decide(image).reached
     # And the classifier's own threshold.
     assert not _controller(near, "network.reached_threshold=0.95").decide(image).reached
+
+
+class _HeightPolicy:
+    """Records the dz it is given."""
+
+    def __init__(self):
+        self.dz = "never called"
+
+    def predict(self, image, dz=None):
+        self.dz = dz
+        return {"stage_probs": np.array([[1.0, 0.0]]), "action": np.zeros((1, 2, 4)),
+                "reached_prob": np.zeros((1, 2))}
+
+
+def test_height_from_the_demo_gives_each_stage_its_bottleneck_height_above_the_gripper():
+    demo = _Demo()
+    demo.bottleneck_poses = np.array([[0.1, 0.0, 0.05, 0.0], [0.2, 0.1, 0.08, 0.3]])
+    policy = _HeightPolicy()
+    learned = SelfReplayController(policy, demo, LIMITS)
+    learned.decide(np.zeros((8, 8, 3), np.uint8), height=0.07)
+    assert policy.dz is None  # the paper's controller: the image alone
+    from_demo = SelfReplayController(policy, demo, LIMITS, height="demo")
+    from_demo.decide(np.zeros((8, 8, 3), np.uint8), height=0.07)
+    np.testing.assert_allclose(policy.dz, [-0.02, 0.01])
+    with pytest.raises(ValueError, match="height"):
+        from_demo.decide(np.zeros((8, 8, 3), np.uint8))
+    with pytest.raises(ValueError, match="height"):
+        SelfReplayController(policy, demo, LIMITS, height="lidar")

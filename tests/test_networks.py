@@ -293,3 +293,31 @@ def test_implied_pose_inverts_the_proportional_law_and_the_pose_transform():
                             pose_scale=(0.005, 0.005, 0.005, 0.05))
     rel = torch.tensor([[0.012, -0.003, 0.0, 0.02]])
     torch.testing.assert_close(pose.implied_pose(pose.encode_pose(rel)), rel)
+
+
+@pytest.mark.parametrize("head", ["velocity", "pose"])
+def test_a_known_height_replaces_the_networks_view_of_it(head):
+    """``predict(images, dz)``: the vertical command is the proportional law on dz, and r_j
+    cannot fire unless dz is inside the tolerance; the horizontal command stays the net's."""
+    torch.manual_seed(0)
+    module = SelfReplayModule(num_stages=2, keypoints=4, head=head, gains=(5.0, 4.0),
+                              limits=(0.1, 0.1, 0.1, 0.8), tolerance=(0.004, 10.0))
+    images = np.random.default_rng(0).integers(0, 256, (3, 64, 64, 3), dtype=np.uint8)
+    free = module.predict(images)
+    near = module.predict(images, dz=np.array([0.002, -0.001]))
+    far = module.predict(images, dz=np.array([0.05, -0.05]))
+    # 2 mm at gain 5 is 1 cm/s, a tenth of the speed limit; the net's horizontal part kept
+    # unless the norm clip shortens it.
+    np.testing.assert_allclose(near["action"][:, 0, 2], 0.1, rtol=1e-5)
+    np.testing.assert_allclose(near["action"][:, 1, 2], -0.05, rtol=1e-5)
+    horizontal = np.linalg.norm(free["action"][..., :2], axis=-1)
+    if head == "velocity":
+        unclipped = np.hypot(horizontal, near["action"][..., 2]) <= 1
+        np.testing.assert_allclose(near["action"][..., :2][unclipped],
+                                   free["action"][..., :2][unclipped], rtol=1e-5)
+    np.testing.assert_array_equal(far["reached_prob"], 0.0 if head == "velocity" else
+                                  far["reached_prob"])
+    assert (far["reached_prob"] < 0.01).all()
+    np.testing.assert_allclose(np.linalg.norm(far["action"][..., :3], axis=-1), 1.0, rtol=1e-5)
+    assert (far["action"][:, 0, 2] > 0).all() and (far["action"][:, 1, 2] < 0).all()
+    np.testing.assert_array_equal(near["stage_probs"], free["stage_probs"])
