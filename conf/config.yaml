@@ -5,7 +5,7 @@
 #   robot:     the robot backend (conf/robot/*.yaml)
 #   collector: how the robot collects its own data: random | active (Self-Replay)
 #   network:   the DSAE networks and their training: dsae (per net, the paper) | dsae_shared
-#   head:      what the reaching nets output: velocity (the paper) | pose
+#   head:      what the reaching nets output: pose_log (default) | pose | velocity (the paper)
 #   budget:    how much robot time and compute to spend: smoke | default | paper
 #   logger:    where metrics go: wandb (offline) | csv | none
 defaults:
@@ -14,7 +14,7 @@ defaults:
   - robot: mujoco_gripper
   - collector: active
   - network: dsae
-  - head: velocity
+  - head: pose_log
   - budget: default
   - logger: wandb
   # Multiruns (-m) run two jobs at a time, one per core of a laptop (n_jobs below).

@@ -53,7 +53,7 @@ PHASE_ORDER = ("demo", "collect", "train", "eval")
 # the run itself and must match what the run directory was made with.
 TEST_TIME_KEYS = ("phase", "logger", "eval", "budget.eval_episodes", "budget.max_episode_steps",
                   "network.reached_threshold", "network.reached_agreement", "network.stage_gate",
-                  "network.reached_frames", "network.height")
+                  "network.reached_frames", "network.height", "head.reached_threshold")
 
 
 class MissingInput(RuntimeError):
@@ -197,11 +197,18 @@ def phase_train(cfg: Config, task, run_dir: Path, logger) -> dict:
     return {"training": train(cfg, run_dir, task.num_stages, logger)}
 
 
+def reached_threshold(cfg: Config) -> float:
+    """r_j's firing threshold: ``network.reached_threshold``, or the head's default."""
+    if cfg.network.reached_threshold is not None:
+        return cfg.network.reached_threshold
+    return cfg.head.reached_threshold
+
+
 def make_controller(cfg: Config, policy, demo: Demo) -> SelfReplayController:
     agreement = cfg.network.reached_agreement * cfg.task.reached_position
     return SelfReplayController(
         policy, demo, velocity_limits(cfg.robot.max_linear_speed, cfg.robot.max_yaw_rate),
-        cfg.network.reached_threshold, agreement or None, cfg.labels.gain_linear,
+        reached_threshold(cfg), agreement or None, cfg.labels.gain_linear,
         cfg.network.stage_gate, cfg.network.reached_frames, cfg.network.height)
 
 

@@ -317,16 +317,17 @@ class NetworkConfig:
     reached_pos_weight: float = 2.0
     hidden: List[int] = field(default_factory=lambda: [256, 256])
     val_fraction: float = 0.1
-    reached_threshold: float = 0.5  # test time: r_j(o) above this fires the replay
+    # Test time: r_j(o) above this fires the replay; null: the head's reached_threshold.
+    reached_threshold: Optional[float] = None
     # ...and only while pi_j's command says the bottleneck is within this many times the
     # task's reached_position (0: the classifier alone decides, as in the paper).
     reached_agreement: float = 2.0
-    # ...and only once it said so on this many control steps running (1: at once).
-    reached_frames: int = 1
+    # ...and only once it said so on this many control steps running (1: at once, the paper).
+    reached_frames: int = 3
     # Test time: where the bottleneck's height comes from. learned: the image (the paper);
     # demo: the demo's bottleneck height, every object standing on the table, against the
     # robot's own height (kinematics); pi_j and r_j then judge the horizontal offset and yaw.
-    height: str = "learned"
+    height: str = "demo"
     # Test time: the stage network's argmax runs only over stages up to the one after the last
     # replayed interaction (a stage is completed only by replaying it; going back stays free).
     stage_gate: bool = True
@@ -351,7 +352,8 @@ class NetworkConfig:
         _require(len(self.hidden) > 0 and all(h > 0 for h in self.hidden), "network.hidden",
                  "needs positive layer sizes")
         _require(0 <= self.val_fraction < 1, "network.val_fraction", "must be in [0, 1)")
-        _require(0 < self.reached_threshold < 1, "network.reached_threshold", "must be in (0, 1)")
+        _require(self.reached_threshold is None or 0 < self.reached_threshold < 1,
+                 "network.reached_threshold", "must be in (0, 1) or null")
         _require(0 <= self.shuffle_others <= 1, "network.shuffle_others", "must be in [0, 1]")
         _require(0 <= self.colour_jitter < 1, "network.colour_jitter", "must be in [0, 1)")
         _require(0 <= self.distractors <= 1, "network.distractors", "must be in [0, 1]")
@@ -375,6 +377,10 @@ class HeadConfig:
     pose_scale: List[float] = field(default_factory=lambda: [0.1, 0.1, 0.1, 1.0])
     pose_transform: str = "linear"
     reached_sharpness: float = 8.0
+    # Test time (unless network.reached_threshold is set): r_j fires above this probability.
+    # For a pose head that is a margin: the estimate must lie within 1 - logit(p) / sharpness
+    # of the tolerance (0.5: all of it; 0.9: 0.73 of it).
+    reached_threshold: float = 0.5
 
     def __post_init__(self) -> None:
         _require(self.kind in ("velocity", "pose"), "head.kind",
@@ -384,6 +390,7 @@ class HeadConfig:
         _require(len(self.pose_scale) == 4 and all(v > 0 for v in self.pose_scale),
                  "head.pose_scale", "needs four positive scales")
         _require(self.reached_sharpness > 0, "head.reached_sharpness", "must be > 0")
+        _require(0 < self.reached_threshold < 1, "head.reached_threshold", "must be in (0, 1)")
 
 
 @dataclass

@@ -202,8 +202,8 @@ def attribution_markdown(rows: list[dict]) -> str:
     """Per row of the summary: the episodes each kind of first failure ended, per stage
     (srlab/attribution.py), over all the row's seeds."""
     head = " | ".join(k.replace("_", " ") for k in FAILURE_KINDS)
-    lines = [f"| task | method | evaluation | test set | episodes | successes | {head} |",
-             "|---|---|---|---|---:|---:|" + "---:|" * len(FAILURE_KINDS)]
+    lines = [f"| task | method | head | overrides | evaluation | test set | episodes | successes | "
+             f"{head} |", "|---|---|---|---|---|---|---:|---:|" + "---:|" * len(FAILURE_KINDS)]
     for r in rows:
         if r["first_failures"] is None:
             continue
@@ -213,8 +213,9 @@ def attribution_markdown(rows: list[dict]) -> str:
             total = sum(per_stage.values())
             detail = ", ".join(f"s{j} {n}" for j, n in sorted(per_stage.items()))
             cells.append(f"{total} ({detail})" if total else "0")
-        lines.append(f"| {r['task']} | {r['method']} | {r['evaluation']} | {r['test_set']} | "
-                     f"{r['episodes']} | {r['successes']} | {' | '.join(cells)} |")
+        lines.append(f"| {r['task']} | {r['method']} | {r['head']} | {r['overrides']} | "
+                     f"{r['evaluation']} | {r['test_set']} | {r['episodes']} | {r['successes']} | "
+                     f"{' | '.join(cells)} |")
     return "\n".join(lines) if len(lines) > 2 else ""
 
 

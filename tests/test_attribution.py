@@ -42,7 +42,7 @@ def test_with_every_part_replaced_evaluation_is_the_oracle_check(world, override
 class _Still:
     """A stand-in policy: stage 0, no motion, reached never."""
 
-    def predict(self, image):
+    def predict(self, image, dz=None):
         return {"stage_probs": np.array([[1.0, 0.0]]), "action": np.zeros((1, 2, 4)),
                 "reached_prob": np.zeros((1, 2))}
 
@@ -52,7 +52,7 @@ def test_an_oracle_reach_drives_the_proportional_law_to_the_true_bottleneck(worl
     demo = ScriptedOperator(task, robot).demonstrate(task.sample_placement(demo_rng(0)))
     controller = _oracle_controller(cfg, task, robot, demo, ("reach",), policy=_Still())
     robot.reset(task.sample_placement(np.random.default_rng(3)))
-    decision = controller.decide(robot.observe())
+    decision = controller.decide(robot.observe(), height=robot.pose()[2])
     limits = velocity_limits(cfg.robot.max_linear_speed, cfg.robot.max_yaw_rate)
     expected = reach_velocity(relative_bottleneck(robot.pose(), demo.true_bottleneck(robot, 0)),
                               cfg.labels, limits)[0]

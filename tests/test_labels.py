@@ -221,8 +221,23 @@ def test_stage_gate_allows_no_stage_beyond_the_next_unreplayed_one():
 
 
 # -- the controller as a run's config builds it (srlab.app.make_controller) ---------------------
+# The paper's controller, one frame, the image alone: what these tests vary one key of.
+PAPER_CONTROLLER = ("head=velocity", "network.height=learned", "network.reached_frames=1")
+
+
 def _controller(policy, *overrides):
-    return make_controller(typed_config("task=cup", *overrides), policy, _Demo())
+    return make_controller(typed_config("task=cup", *PAPER_CONTROLLER, *overrides), policy, _Demo())
+
+
+def test_the_default_controller_settings_reach_the_controller():
+    """Defaults: the demo's heights, 3 frames running, r_j's threshold from the head."""
+    controller = make_controller(typed_config("task=cup"), _HeightPolicy(), _Demo())
+    assert (controller.height, controller.reached_frames, controller.threshold) == ("demo", 3, 0.9)
+    velocity = make_controller(typed_config("task=cup", "head=velocity"), _HeightPolicy(), _Demo())
+    assert velocity.threshold == 0.5
+    chosen = make_controller(typed_config("task=cup", "network.reached_threshold=0.7"),
+                             _HeightPolicy(), _Demo())
+    assert chosen.threshold == 0.7
 
 
 def test_stage_gate_from_the_config_reaches_the_controller():
