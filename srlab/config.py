@@ -25,6 +25,8 @@ TABLE_HALF_EXTENTS = (0.70, 0.60)
 PHASES = ("all", "demo", "collect", "train", "eval", "oracle")
 # The learned parts of the test-time controller that eval.oracle can replace by ground truth.
 ORACLE_PARTS = ("stage", "reach", "reached")
+# Where the test-time controller takes a bottleneck's height from (network.height).
+HEIGHT_SOURCES = ("learned", "demo")
 
 
 class ConfigError(ValueError):
@@ -359,8 +361,8 @@ class NetworkConfig:
         _require(0 <= self.distractors <= 1, "network.distractors", "must be in [0, 1]")
         _require(self.reached_agreement >= 0, "network.reached_agreement", "must be >= 0")
         _require(self.reached_frames >= 1, "network.reached_frames", "must be >= 1")
-        _require(self.height in ("learned", "demo"), "network.height",
-                 f"must be learned or demo, not {self.height!r}")
+        _require(self.height in HEIGHT_SOURCES, "network.height",
+                 f"must be one of {HEIGHT_SOURCES}, not {self.height!r}")
 
 
 @dataclass

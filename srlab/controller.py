@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from srlab.config import HEIGHT_SOURCES
 from srlab.demo import Demo
 
 
@@ -46,8 +47,8 @@ class SelfReplayController:
         :meth:`replayed` after every replayed interaction. ``height``: "learned" (the
         paper: from the image) or "demo" (see the module; :meth:`decide` then needs the
         gripper's height)."""
-        if height not in ("learned", "demo"):
-            raise ValueError(f"height must be 'learned' or 'demo', got {height!r}")
+        if height not in HEIGHT_SOURCES:
+            raise ValueError(f"height must be one of {HEIGHT_SOURCES}, got {height!r}")
         self.height = height
         self.policy = policy
         self.reached_frames = reached_frames

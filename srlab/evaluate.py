@@ -46,14 +46,15 @@ def run_episode(task, robot, controller: SelfReplayController, placement, max_st
         while robot.steps < max_steps:
             wrist = robot.observe()  # one render serves the controller and the video
             frame(wrist)
-            decision = controller.decide(wrist, height=robot.pose()[2])
+            pose = robot.pose()  # the same until the robot steps
+            decision = controller.decide(wrist, height=pose[2])
             j = decision.stage
             bottleneck = demo.true_bottleneck(robot, j)
-            position, yaw = pose_error(robot.pose(), bottleneck)
+            position, yaw = pose_error(pose, bottleneck)
             inside = position < tolerance[0] and yaw < tolerance[1]
             trace.append({"step": robot.steps, "stage": j, "true_stage": true_stage(task, robot),
                           "position_mm": 1000 * position, "yaw_deg": math.degrees(yaw),
-                          "below_mm": 1000 * (bottleneck[2] - robot.pose()[2]),
+                          "below_mm": 1000 * (bottleneck[2] - pose[2]),
                           "inside": inside, "fired": decision.reached,
                           "speed": float(np.max(np.abs(decision.velocity) / limits))})
             if not decision.reached:
@@ -65,7 +66,7 @@ def run_episode(task, robot, controller: SelfReplayController, placement, max_st
                 # ...and from the gripper to where the demo's gripper was (its offset from the
                 # reference): which of the two the networks learnt to align, for diagnosis.
                 offset = compose(robot.body_pose(demo.references[j]), demo.bottleneck_offsets[j])
-                grip_position, grip_yaw = pose_error(robot.pose(), offset)
+                grip_position, grip_yaw = pose_error(pose, offset)
                 alignment.update(gripper_position_error_mm=1000 * grip_position,
                                  gripper_yaw_error_deg=math.degrees(grip_yaw))
             alignments.append(alignment)

@@ -166,11 +166,14 @@ class SelfReplayModule(L.LightningModule):
         """(..., 4) relative pose -> the reaching action in [-1, 1]: the same proportional,
         norm-clipped law as the velocity head's labels (srlab.labels.reach_velocity)."""
         gain_linear, gain_yaw = self.hparams.gains
-        linear = gain_linear * pose[..., :3]
-        speed = linear.norm(dim=-1, keepdim=True).clamp_min(1e-12)
-        linear = linear * (self.limits[0] / speed).clamp(max=1.0)
+        linear = self.clip_speed(gain_linear * pose[..., :3])
         yaw = (gain_yaw * pose[..., 3:]).clamp(-self.limits[3], self.limits[3])
         return torch.cat([linear, yaw], -1) / self.limits
+
+    def clip_speed(self, linear: torch.Tensor) -> torch.Tensor:
+        """(..., 3) m/s, shortened by its norm to the speed limit (its direction kept)."""
+        speed = linear.norm(dim=-1, keepdim=True).clamp_min(1e-12)
+        return linear * (self.limits[0] / speed).clamp(max=1.0)
 
     def reached_logit_from_pose(self, pose: torch.Tensor) -> torch.Tensor:
         """(..., 4) relative pose -> (...) logit, positive inside the task's tolerance."""
@@ -276,8 +279,7 @@ class SelfReplayModule(L.LightningModule):
                     "reached_logits": self.reached_logit_from_pose(pose)}
         velocity = out["action"] * self.limits
         velocity[..., 2] = self.hparams.gains[0] * dz
-        speed = velocity[..., :3].norm(dim=-1, keepdim=True).clamp_min(1e-12)
-        velocity[..., :3] *= (self.limits[0] / speed).clamp(max=1.0)
+        velocity[..., :3] = self.clip_speed(velocity[..., :3])
         outside = dz.abs() >= self.hparams.tolerance[0]
         reached = out["reached_logits"].masked_fill(outside, -torch.inf)
         return {**out, "action": velocity / self.limits, "reached_logits": reached}

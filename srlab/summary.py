@@ -213,7 +213,7 @@ def attribution_markdown(rows: list[dict]) -> str:
             total = sum(per_stage.values())
             detail = ", ".join(f"s{j} {n}" for j, n in sorted(per_stage.items()))
             cells.append(f"{total} ({detail})" if total else "0")
-        lines.append(f"| {r['task']} | {r['method']} | {r['head']} | {r['overrides']} | "
+        lines.append(f"| {r['task']} | {r['method']} | {r['head']} | {r['overrides'] or '-'} | "
                      f"{r['evaluation']} | {r['test_set']} | {r['episodes']} | {r['successes']} | "
                      f"{' | '.join(cells)} |")
     return "\n".join(lines) if len(lines) > 2 else ""
