@@ -25,6 +25,9 @@ defaults:
 seed: 0
 # all | demo | collect | train | eval | oracle
 phase: all
+# A finished run directory to train on: its demo and collected data, linked into this run's
+# directory (the collection's settings must match this run's). null: collect our own.
+data_from: null
 
 eval:
   episodes: ${budget.eval_episodes}

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import os
+import shutil
 import subprocess
 import time
 from pathlib import Path
@@ -54,6 +56,14 @@ PHASE_ORDER = ("demo", "collect", "train", "eval")
 TEST_TIME_KEYS = ("phase", "logger", "eval", "budget.eval_episodes", "budget.max_episode_steps",
                   "network.reached_threshold", "network.reached_agreement", "network.stage_gate",
                   "network.reached_frames", "network.height", "head.reached_threshold")
+
+
+# Config keys that shape the collected data: a run may train on another run's data
+# (``data_from``) only where all of them are the same.
+DATA_KEYS = ("seed", "task", "robot", "collector", "labels", "budget.trajectories_per_stage")
+# What results.json says about the demo and the collection, carried over with the data.
+DATA_FACTS = ("demo", "collection", "dataset_fingerprint", "dataset_size_per_stage",
+              "robot_time_collecting_s")
 
 
 class MissingInput(RuntimeError):
@@ -129,7 +139,7 @@ def check_inputs(cfg: Config, task, run_dir: Path, record: dict) -> None:
         load_demo(task, run_dir)
     elif (run_dir / DEMO_FILE).exists():
         Demo.load(run_dir / DEMO_FILE, task=task.name, num_stages=task.num_stages)
-    if first == "train" and "collection" not in record:
+    if first == "train" and "collection" not in record and cfg.data_from is None:
         raise MissingInput(f"{run_dir / 'dataset'}: no complete collection; run phase=collect "
                            "first")
     if first == "eval":
@@ -139,6 +149,51 @@ def check_inputs(cfg: Config, task, run_dir: Path, record: dict) -> None:
         check_checkpoint(run_dir / POLICY_FILE)
     if cfg.phase == "all" and (run_dir / POLICY_FILE).exists():
         check_checkpoint(run_dir / POLICY_FILE)
+
+
+def data_source(cfg: Config, record: dict, run_dir: Path) -> tuple[Path, dict] | None:
+    """The run directory ``data_from`` names and its record, if this command must bring its
+    data in (a fresh run directory); one line if that run cannot lend its data to this one."""
+    if cfg.data_from is None or record:
+        return None  # (a run's own data_from is checked with the rest of its config)
+    source = Path(cfg.data_from)
+    if source == run_dir.resolve():
+        raise RecordError(f"data_from={source}: that is this run's own directory")
+    lent = read_results(source)
+    if "collection" not in lent or not (source / DEMO_FILE).is_file():
+        raise MissingInput(f"data_from={source}: no finished collection there (results.json "
+                           "with a collection, and demo.npz)")
+    old, new = _flat(lent.get("config") or {}), _flat(config_dict(cfg))
+    # (a group's name first: "collector=random" says more than the first key it changes)
+    for key, value in sorted(new.items(), key=lambda item: not item[0].endswith(".name")):
+        shapes_data = any(key == k or key.startswith(k + ".") for k in DATA_KEYS)
+        if shapes_data and key in old and old[key] != value:
+            shown = key[:-len(".name")] if key.endswith(".name") else key
+            raise RecordError(f"{shown}={value}: data_from={source} was collected with "
+                              f"{shown}={old[key]}")
+    return source, lent
+
+
+def bring_data(cfg: Config, run_dir: Path, overrides: list[str], source: Path,
+               lent: dict) -> dict:
+    """Link ``source``'s demo and dataset into ``run_dir`` (hard links, copies where the file
+    system has none: the files are only read) and start its results.json with them; returns
+    that record."""
+    for path in [source / DEMO_FILE, *sorted((source / "dataset").rglob("*"))]:
+        target = run_dir / path.relative_to(source)
+        if path.is_dir():
+            target.mkdir(parents=True, exist_ok=True)
+            continue
+        target.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            os.link(path, target)
+        except OSError:
+            shutil.copy2(path, target)
+    log.info("data from %s: demo and %d collected frames", source,
+             lent["collection"].get("frames", 0))
+    write_results(run_dir, {**run_header(cfg, overrides), "data_from": str(source),
+                            **{k: lent[k] for k in DATA_FACTS if k in lent}})
+    return read_results(run_dir)
 
 
 # -- phases -------------------------------------------------------------------------------------------
@@ -332,6 +387,9 @@ def run(cfg: Config, run_dir: Path, overrides: list[str] | None = None) -> dict:
     task = make_task(cfg.task)
     check_fits_run(cfg, record, run_dir)
     check_inputs(cfg, task, run_dir, record)
+    source = data_source(cfg, record, run_dir)
+    if source is not None:
+        record = bring_data(cfg, run_dir, overrides, *source)
     phases = phases_to_run(cfg, run_dir, record)
     if not phases:
         print(f"{run_dir}: phase {cfg.phase} is complete, nothing to do; a new evaluation: "

@@ -479,6 +479,10 @@ class Config:
 
     seed: int = 0
     phase: str = "all"
+    # A finished run directory whose demo and collected data this run trains on instead of
+    # collecting its own (its task, robot, collector, labels, seed and trajectory budget must
+    # be this run's): network and head ablations without repeating the collection.
+    data_from: Optional[str] = None
     task: Any = MISSING
     robot: Any = MISSING
     budget: Any = MISSING
@@ -492,6 +496,9 @@ class Config:
     def __post_init__(self) -> None:
         _require(self.phase in PHASES, "phase", f"unknown phase '{self.phase}'; one of {', '.join(PHASES)}")
         _require(self.seed >= 0, "seed", "must be >= 0")
+        if self.data_from is not None:
+            # (absolute, so that the run's record names it the same from any directory)
+            self.data_from = str(Path(self.data_from).expanduser().resolve())
 
 
 def register_configs() -> None:

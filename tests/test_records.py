@@ -243,3 +243,41 @@ def test_run_dir_evaluates_a_run_again_with_its_own_config(finished_run, tmp_pat
     assert "budget=smoke" in record["command_overrides"]
     refused = run_srlab("phase=eval", "eval.episodes=1", f"hydra.run.dir={run_dir}")
     _one_line_error(refused, "budget=default", f"run={run_dir} gives them all")
+
+
+def test_data_from_trains_on_another_runs_data_and_leaves_it_as_it_was(finished_run, tmp_path):
+    source = copy_run(finished_run, tmp_path / "source")
+    before = _bytes(source)
+    run_dir = tmp_path / "cosine"
+    result = run_srlab(*SMOKE_RUN, f"data_from={source}", "network.lr_schedule=cosine",
+                       "phase=train", f"hydra.run.dir={run_dir}")
+    assert result.returncode == 0, result.stderr[-2000:]
+    record = json.loads((run_dir / "results.json").read_text())
+    lent = json.loads(before)
+    assert record["data_from"] == str(source.resolve())
+    for key in ("demo", "collection", "dataset_fingerprint", "dataset_size_per_stage"):
+        assert record[key] == lent[key], key
+    assert record["config"]["network"]["lr_schedule"] == "cosine"
+    assert (run_dir / "demo.npz").read_bytes() == (source / "demo.npz").read_bytes()
+    assert (run_dir / "policy.ckpt").is_file()
+    assert _bytes(source) == before
+    # Finished phases are not redone, and its own data_from is part of the run's config.
+    again = run_srlab(*SMOKE_RUN, f"data_from={source}", "network.lr_schedule=cosine",
+                      "phase=train", f"hydra.run.dir={run_dir}")
+    assert again.returncode == 0 and "nothing to do" in again.stdout
+    _one_line_error(run_srlab(*SMOKE_RUN, "network.lr_schedule=cosine", "phase=train",
+                              f"hydra.run.dir={run_dir}"), "data_from=None")
+
+
+@pytest.mark.parametrize("change, needle", [("seed=1", "seed=1"),
+                                            ("collector=random", "collector=random")])
+def test_data_from_a_run_collected_otherwise_is_one_line(finished_run, tmp_path, change, needle):
+    result = run_srlab(*SMOKE_RUN, f"data_from={finished_run}", change,
+                       f"hydra.run.dir={tmp_path / 'run'}")
+    _one_line_error(result, needle, "data_from=")
+    assert not (tmp_path / "run").exists()
+
+
+def test_data_from_a_directory_without_a_collection_is_one_line(tmp_path):
+    result = run_srlab(*SMOKE_RUN, f"data_from={tmp_path}", f"hydra.run.dir={tmp_path / 'run'}")
+    _one_line_error(result, "data_from=", "no finished collection")
