@@ -59,8 +59,10 @@ TEST_TIME_KEYS = ("phase", "logger", "eval", "budget.eval_episodes", "budget.max
 
 
 # Config keys that shape the collected data: a run may train on another run's data
-# (``data_from``) only where all of them are the same.
+# (``data_from``) only where all of them are the same. The networks' size may differ (like
+# network.*, it shaped only which starts the active collector chose).
 DATA_KEYS = ("seed", "task", "robot", "collector", "labels", "budget.trajectories_per_stage")
+NOT_DATA_KEYS = ("task.keypoints",)
 # What results.json says about the demo and the collection, carried over with the data.
 DATA_FACTS = ("demo", "collection", "dataset_fingerprint", "dataset_size_per_stage",
               "robot_time_collecting_s")
@@ -166,7 +168,8 @@ def data_source(cfg: Config, record: dict, run_dir: Path) -> tuple[Path, dict] |
     old, new = _flat(lent.get("config") or {}), _flat(config_dict(cfg))
     # (a group's name first: "collector=random" says more than the first key it changes)
     for key, value in sorted(new.items(), key=lambda item: not item[0].endswith(".name")):
-        shapes_data = any(key == k or key.startswith(k + ".") for k in DATA_KEYS)
+        shapes_data = key not in NOT_DATA_KEYS and any(
+            key == k or key.startswith(k + ".") for k in DATA_KEYS)
         if shapes_data and key in old and old[key] != value:
             shown = key[:-len(".name")] if key.endswith(".name") else key
             raise RecordError(f"{shown}={value}: data_from={source} was collected with "

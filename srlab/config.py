@@ -121,6 +121,9 @@ class RobotConfig:
     workspace_high: List[float] = field(default_factory=lambda: [0.35, 0.27, 0.35])
     start_pose: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.15, 0.0])
     image_size: int = 64
+    # Wrist images rendered at this many times image_size and area-averaged down to it
+    # (anti-aliasing; 1: one sample per pixel).
+    supersample: int = 1
     finger_friction: float = 1.0
     finger_open: float = 0.04  # m per finger; the closed target is 0
     settle_tolerance: float = 0.0005  # m, for move_to
@@ -149,6 +152,9 @@ class RobotConfig:
         _require(all(self.workspace_low[a] <= self.start_pose[a] <= self.workspace_high[a]
                      for a in range(3)), "robot.start_pose", "must lie inside the workspace")
         _require(16 <= self.image_size <= 512, "robot.image_size", "must be in [16, 512]")
+        _require(1 <= self.supersample <= 4, "robot.supersample", "must be in [1, 4]")
+        _require(self.supersample == 1 or self.image_size * self.supersample <= 512,
+                 "robot.supersample", "image_size * supersample must be <= 512")
         _require(self.finger_friction >= 0, "robot.finger_friction", "must be >= 0")
         _require(0 < self.finger_open <= 0.04, "robot.finger_open", "must be in (0, 0.04]")
 

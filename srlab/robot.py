@@ -333,10 +333,16 @@ class MujocoGripper:
 
     def observe(self) -> np.ndarray:
         """(H, W, 3) uint8 wrist-camera image."""
-        size = self.cfg.image_size
-        renderer = self._renderer(size, size)
+        size, factor = self.cfg.image_size, self.cfg.supersample
+        renderer = self._renderer(size * factor, size * factor)
         renderer.update_scene(self.data, camera=self._camera)
-        return renderer.render()
+        image = renderer.render()
+        if factor == 1:
+            return image
+        # Anti-aliased: each pixel the mean of its factor x factor samples, so an edge that
+        # moves a fraction of a pixel changes its pixel's colour by that fraction.
+        blocks = image.reshape(size, factor, size, factor, 3).sum(axis=(1, 3), dtype=np.uint32)
+        return ((blocks + factor * factor // 2) // (factor * factor)).astype(np.uint8)
 
     def body_classes(self, groups: Sequence[Iterable[str]]) -> np.ndarray:
         """(H, W) uint8 wrist-camera segmentation: pixel = 1 + index of the first group whose

@@ -161,3 +161,21 @@ def test_a_held_object_stays_put_in_the_grasp_through_self_replay_returns(world,
     drift = relative(robot.pose(), robot.body_pose(held)) - grasp
     assert task.progress(robot) == 1 and np.linalg.norm(drift[:3]) < 0.001
     assert abs(drift[3]) < np.radians(1)
+
+
+def test_a_supersampled_wrist_image_is_the_mean_of_the_finer_render(world):
+    """robot.supersample=2: each pixel the mean of the 2x2 samples of a render at twice the
+    size, so an edge moving a fraction of a pixel shifts its pixel's colour in between."""
+    _, task, fine = world("task=cut", "robot.image_size=128")
+    _, _, smooth = world("task=cut", "robot.supersample=2")
+    placement = task.sample_placement(np.random.default_rng(0))
+    gripper = compose(placement["knife"], task.stages[0].bottleneck_offset)
+    for robot in (fine, smooth):
+        robot.reset(placement, gripper)
+    sharp, image = fine.observe().astype(float), smooth.observe()
+    assert image.shape == (64, 64, 3) and image.dtype == np.uint8
+    expected = sharp.reshape(64, 2, 64, 2, 3).mean(axis=(1, 3))
+    assert np.abs(image - expected).max() <= 0.5
+    # Edges are blended: colours no single sample has.
+    assert len(np.unique(image.reshape(-1, 3), axis=0)) > len(np.unique(
+        sharp[::2, ::2].reshape(-1, 3), axis=0))
