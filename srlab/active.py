@@ -422,7 +422,7 @@ class ActiveCollector(RandomCollector):
         def record() -> None:
             images.append(robot.observe())
             recorded.append(robot.pose())
-            masks.append(robot.body_classes([others]))
+            masks.append(self.segments(others))
 
         visited, at = [], []
         for k in nearest_first(robot.pose(), poses):

@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from srlab.config import CollectorConfig, LabelConfig
-from srlab.dataset import DatasetError, TrajectoryStore
+from srlab.dataset import DatasetError, TrajectoryStore, pack_segments
 from srlab.demo import Demo, reconstruct_held
 from srlab.geometry import compose, wrap_angle
 from srlab.labels import reach_velocity, relative_bottleneck, velocity_limits
@@ -26,6 +26,34 @@ log = logging.getLogger(__name__)
 
 class CollectionError(DatasetError):
     """Collection cannot go on in this scene (the trajectories so far are kept)."""
+
+
+def object_groups(task, robot) -> list[list[str]]:
+    """The placed objects in groups that touch or overlap (their placement discs, which
+    start apart: a block pushed onto a painted zone, a cup on its plate), transitively,
+    leaving out the gripper's (what it holds and what touches that): what
+    :func:`srlab.datamodule.shuffle_groups` moves as one. A group keeps what an
+    interaction made; where the groups stand relative to each other is what the one
+    scene never varies."""
+    objects = task.objects
+    names = [o.body for o in objects]
+    xy = {o.body: robot.body_pose(o.body)[:2] for o in objects}
+    overlapping = {(a.body, b.body) for i, a in enumerate(objects) for b in objects[i + 1:]
+                   if np.linalg.norm(xy[a.body] - xy[b.body]) < a.radius + b.radius}
+    group = {n: {n} for n in names}
+    for a, b in robot.touching_pairs(names) | overlapping:
+        if group[a] is not group[b]:
+            merged = group[a] | group[b]
+            for n in merged:
+                group[n] = merged
+    out, seen = [], set()
+    for n in names:
+        members = group[n]
+        if id(members) in seen or any(robot.touching_gripper(m) for m in members):
+            continue
+        seen.add(id(members))
+        out.append([m for m in names if m in members])
+    return out
 
 
 class RandomCollector:
@@ -104,6 +132,14 @@ class RandomCollector:
             keep |= {body} | {robot.model.body(int(b)).name for b in robot.contacts(body)}
         return [o.body for o in self.task.objects if o.body not in keep]
 
+    def segments(self, others: list[str] | None) -> np.ndarray:
+        """(H, W) uint8 segmentation of the wrist image now: classes 0 table, 1 ``others``,
+        2 the rest, and the object groups (:func:`srlab.dataset.pack_segments`)."""
+        bodies = self.robot.pixel_bodies()
+        groups = object_groups(self.task, self.robot)
+        return pack_segments(self.robot.body_classes([others or []], bodies),
+                             self.robot.body_classes(groups, bodies), len(groups))
+
     def return_to_bottleneck(self, bottleneck: np.ndarray, grip: float,
                              others: list[str] | None = None,
                              rng: np.random.Generator | None = None):
@@ -123,7 +159,7 @@ class RandomCollector:
             pose = robot.pose()
             images.append(robot.observe())
             poses.append(pose)
-            masks.append(robot.body_classes([others or []]))
+            masks.append(self.segments(others))
             rel = relative_bottleneck(pose, bottleneck)
             if np.linalg.norm(rel[:3]) < self.cfg.stop_position and abs(rel[3]) < stop_yaw:
                 break

@@ -349,6 +349,10 @@ class NetworkConfig:
     # Share of training frames given 1 to 4 flat shapes of any colour on the table (pixels
     # from the simulator's segmentation): for distractors. 0: off (the paper).
     distractors: float = 0.0
+    # Share of the stage net's training frames in which each group of objects that touch or
+    # overlap is moved on its own (srlab.datamodule.shuffle_groups): the one scene's
+    # arrangement of the groups then tells no stage. 0: off (the paper).
+    stage_shuffle: float = 0.0
 
     def __post_init__(self) -> None:
         _require(self.lr > 0, "network.lr", "must be > 0")
@@ -365,6 +369,7 @@ class NetworkConfig:
         _require(0 <= self.shuffle_others <= 1, "network.shuffle_others", "must be in [0, 1]")
         _require(0 <= self.colour_jitter < 1, "network.colour_jitter", "must be in [0, 1)")
         _require(0 <= self.distractors <= 1, "network.distractors", "must be in [0, 1]")
+        _require(0 <= self.stage_shuffle <= 1, "network.stage_shuffle", "must be in [0, 1]")
         _require(self.reached_agreement >= 0, "network.reached_agreement", "must be >= 0")
         _require(self.reached_frames >= 1, "network.reached_frames", "must be >= 1")
         _require(self.height in HEIGHT_SOURCES, "network.height",

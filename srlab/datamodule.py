@@ -2,9 +2,10 @@
 
 Batches are dicts:
     image          (B, H, W, 3) uint8 wrist image, augmented for training (:class:`Augmentation`)
-    stage_image    (B, H, W, 3) uint8 the same frame, its other objects never shuffled: what the
-                   stage classifier sees, since the other objects are what tells stages apart
-                   (colour jitter and pasted distractors it gets as the image does)
+    stage_image    (B, H, W, 3) uint8 the same frame, its other objects not shuffled away: what
+                   the stage classifier sees, since the other objects are what tells stages
+                   apart (colour jitter and pasted distractors it gets as the image does; with
+                   ``stage_shuffle`` its object groups moved apart, :func:`shuffle_groups`)
     stage          (B,) int64
     action         (B, 4) float32, the reaching label in [-1, 1] (fractions of the limits)
     reached        (B,) float32 in {0, 1}
@@ -28,7 +29,9 @@ import torch
 from torch.utils.data import DataLoader, Dataset, Sampler
 
 from srlab.config import LabelConfig
-from srlab.dataset import Frames, TrajectoryStore
+from srlab.dataset import (
+    FIXED_GROUP, DatasetError, Frames, TrajectoryStore, segment_classes, segment_groups,
+)
 from srlab.labels import reach_action, reached, relative_bottleneck
 from srlab.seeding import TRAIN, generator
 
@@ -38,9 +41,10 @@ def shuffle_others(image: np.ndarray, segments: np.ndarray, rng: np.random.Gener
     to half the image (onto table only, never over the reference or the gripper): where they
     are in the image then tells nothing about the label.
 
-    image (H, W, 3) uint8; segments (H, W) uint8, 0 table, 1 other objects, 2 the rest.
+    image (H, W, 3) uint8; segments (H, W) uint8 (:func:`srlab.dataset.pack_segments`).
     """
-    others, table = segments == 1, segments == 0
+    classes = segment_classes(segments)
+    others, table = classes == 1, classes == 0
     if not others.any() or not table.any():
         return image
     out = image.copy()
@@ -53,6 +57,36 @@ def shuffle_others(image: np.ndarray, segments: np.ndarray, rng: np.random.Gener
         moved = others[src_y, src_x] & (table | others)[dst_y, dst_x]
         region = out[dst_y, dst_x]
         region[moved] = image[src_y, src_x][moved]
+    return out
+
+
+def shuffle_groups(image: np.ndarray, segments: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Each object group (objects that touch or overlap, :func:`srlab.collect.object_groups`)
+    erased and, independently, half the time put back shifted by up to half the image, the
+    others where they were (onto table only, never over the gripper, its load or a group
+    already put back): what a group looks like stays (a block in its zone, one on another),
+    where the groups stand relative to each other, which the one scene never varies and a
+    test scene always does, tells the stage network nothing.
+
+    image (H, W, 3) uint8; segments (H, W) uint8 (:func:`srlab.dataset.pack_segments`)."""
+    groups = segment_groups(segments)
+    ids = [int(g) for g in np.unique(groups) if 0 < g < FIXED_GROUP]
+    table = groups == 0
+    if not ids or not table.any():
+        return image
+    out = image.copy()
+    free = table | np.isin(groups, ids)
+    out[free & ~table] = np.median(image[table], axis=0).astype(np.uint8)
+    h, w = groups.shape
+    for g in rng.permutation(ids):
+        mask = groups == g
+        dy, dx = (0, 0) if rng.random() < 0.5 else (
+            rng.integers(-h // 2, h // 2 + 1), rng.integers(-w // 2, w // 2 + 1))
+        src_y, dst_y = slice(max(0, -dy), min(h, h - dy)), slice(max(0, dy), min(h, h + dy))
+        src_x, dst_x = slice(max(0, -dx), min(w, w - dx)), slice(max(0, dx), min(w, w + dx))
+        moved = mask[src_y, src_x] & free[dst_y, dst_x]
+        out[dst_y, dst_x][moved] = image[src_y, src_x][moved]
+        free[dst_y, dst_x][moved] = False
     return out
 
 
@@ -78,8 +112,8 @@ def paste_distractors(image: np.ndarray, segments: np.ndarray, rng: np.random.Ge
     colour) onto table pixels only, never over an object or the gripper: objects that no task
     has, as test-time distractors are.
 
-    image (H, W, 3) uint8; segments (H, W) uint8, 0 where the table shows."""
-    table = segments == 0
+    image (H, W, 3) uint8; segments (H, W) uint8 (:func:`srlab.dataset.pack_segments`)."""
+    table = segment_classes(segments) == 0
     if not table.any():
         return image
     out = image.copy()
@@ -102,20 +136,24 @@ class Augmentation:
     """What training does to a frame, each drawn per frame with its probability:
     ``shuffle_others`` (:func:`shuffle_others`, the reaching nets' image only),
     ``colour_jitter`` (the amount of :func:`jitter_colours`, every frame; 0 off) and
-    ``distractors`` (the share of frames given :func:`paste_distractors`). All 0: the frames
-    exactly as collected, as in the paper."""
+    ``distractors`` (the share of frames given :func:`paste_distractors`) and
+    ``stage_shuffle`` (the share of the stage net's images given :func:`shuffle_groups`).
+    All 0: the frames exactly as collected, as in the paper."""
 
     shuffle_others: float = 0.0
     colour_jitter: float = 0.0
     distractors: float = 0.0
+    stage_shuffle: float = 0.0
 
     @classmethod
     def of(cls, network) -> "Augmentation":
         """The augmentation a network config (``cfg.network``) asks for."""
-        return cls(network.shuffle_others, network.colour_jitter, network.distractors)
+        return cls(network.shuffle_others, network.colour_jitter, network.distractors,
+                   network.stage_shuffle)
 
     def __bool__(self) -> bool:
-        return bool(self.shuffle_others or self.colour_jitter or self.distractors)
+        return bool(self.shuffle_others or self.colour_jitter or self.distractors
+                    or self.stage_shuffle)
 
     def apply(self, image: np.ndarray, segments: np.ndarray,
               rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -129,6 +167,8 @@ class Augmentation:
         if self.shuffle_others and rng.random() < self.shuffle_others:
             # The shapes and the light stay; only where the other objects are changes.
             image = shuffle_others(image, segments, rng)
+        if self.stage_shuffle and rng.random() < self.stage_shuffle:
+            stage_image = shuffle_groups(stage_image, segments, rng)
         return image, stage_image
 
 
@@ -144,6 +184,9 @@ class FrameDataset(Dataset):
         self.seed = seed
         self.epoch = 0  # set by EpochShuffle at the start of every epoch
         self.segments = frames.segments[index]
+        if augment.stage_shuffle and len(index) and not segment_groups(self.segments).any():
+            raise DatasetError("network.stage_shuffle: this dataset has no object groups "
+                               "(collected before srlab recorded them); collect it again")
         self.images = torch.from_numpy(np.ascontiguousarray(frames.images[index]))
         self.stage = torch.from_numpy(frames.stages[index])
         self.action = torch.from_numpy(reach_action(rel, labels, limits).astype(np.float32))

@@ -3,8 +3,10 @@
 Layout under ``<run_dir>/dataset/``::
 
     stage_<j>/traj_<k>.npz   images (T, H, W, 3) uint8, poses (T, 4) world, bottleneck (4,),
-                             segments (T, H, W) uint8: 0 table, 1 objects the stage is not
-                             about, 2 the rest (reference, held object, gripper)
+                             segments (T, H, W) uint8: the low two bits 0 table, 1 objects
+                             the stage is not about, 2 the rest (reference, held object,
+                             gripper); the high six the pixel's object group (see
+                             :func:`pack_segments`; 0 in datasets from before them)
     collector_state.npz      where collection stands and the simulator's exact state there
 
 Each file appears atomically (:mod:`srlab.npzio`), so a killed collector loses at most the
@@ -27,6 +29,31 @@ from srlab.npzio import read_npz, write_npz
 
 STATE_FILE = "collector_state.npz"
 _TRAJ = re.compile(r"traj_(\d+)\.npz$")
+
+
+# Segment group of the gripper and what it holds (never moved by an augmentation).
+FIXED_GROUP = 63
+
+
+def pack_segments(classes: np.ndarray, groups: np.ndarray, n_groups: int) -> np.ndarray:
+    """One uint8 map of a frame's two segmentations: ``classes`` (0 table, 1 objects the stage
+    is not about, 2 the rest) in the low two bits; ``groups`` (0 table, 1..n_groups the
+    placed objects that rest on each other, n_groups + 1 the gripper and what it holds) in
+    the high six, the last as :data:`FIXED_GROUP`."""
+    if n_groups >= FIXED_GROUP:
+        raise ValueError(f"at most {FIXED_GROUP - 1} object groups, got {n_groups}")
+    high = np.where(groups > n_groups, FIXED_GROUP, groups).astype(np.uint8)
+    return (classes.astype(np.uint8) & 3) | (high << 2)
+
+
+def segment_classes(segments: np.ndarray) -> np.ndarray:
+    """0 table, 1 objects the stage is not about, 2 the rest (see :func:`pack_segments`)."""
+    return segments & 3
+
+
+def segment_groups(segments: np.ndarray) -> np.ndarray:
+    """0 table, 1..62 object groups, :data:`FIXED_GROUP` the gripper and what it holds."""
+    return segments >> 2
 
 
 class DatasetError(ValueError):

@@ -192,6 +192,18 @@ class MujocoGripper:
                 touching.add(int(b1))
         return touching
 
+    def touching_pairs(self, bodies: Sequence[str]) -> set[tuple[str, str]]:
+        """Pairs of ``bodies`` in contact now (a part counting with the body it hangs from)."""
+        names = {self.model.body(b).id: b for b in bodies}
+        root = self.model.body_rootid
+        pairs = set()
+        for c in self.data.contact[: self.data.ncon]:
+            a = names.get(int(root[self.model.geom_bodyid[c.geom1]]))
+            b = names.get(int(root[self.model.geom_bodyid[c.geom2]]))
+            if a and b and a != b:
+                pairs.add((min(a, b), max(a, b)))
+        return pairs
+
     def holding(self, body: str) -> bool:
         """Both fingers touch ``body`` while the gripper is closed."""
         return self.closed and self._finger_bodies <= self.contacts(body)
@@ -344,9 +356,9 @@ class MujocoGripper:
         blocks = image.reshape(size, factor, size, factor, 3).sum(axis=(1, 3), dtype=np.uint32)
         return ((blocks + factor * factor // 2) // (factor * factor)).astype(np.uint8)
 
-    def body_classes(self, groups: Sequence[Iterable[str]]) -> np.ndarray:
-        """(H, W) uint8 wrist-camera segmentation: pixel = 1 + index of the first group whose
-        bodies it shows, 0 for the table and background, len(groups) + 1 for any other body."""
+    def pixel_bodies(self) -> np.ndarray:
+        """(H, W) int wrist-camera segmentation: each pixel's root body id (a part counts with
+        the placed object it hangs from, as a button with its base; 0 the table, -1 none)."""
         size = self.cfg.image_size
         if self._segmenter is None:
             _use_egl_if_headless()
@@ -357,9 +369,15 @@ class MujocoGripper:
         geom_body = np.append(self.model.geom_bodyid, -1)
         is_geom = seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)
         body = np.where(is_geom, geom_body[np.where(is_geom, seg[..., 0], -1)], -1)
-        classes = np.where(body > 0, len(groups) + 1, 0).astype(np.uint8)
-        # A body counts with the placed object it hangs from (a button on its base).
-        root = np.where(body >= 0, self.model.body_rootid[np.maximum(body, 0)], -1)
+        return np.where(body >= 0, self.model.body_rootid[np.maximum(body, 0)], -1)
+
+    def body_classes(self, groups: Sequence[Iterable[str]],
+                     bodies: np.ndarray | None = None) -> np.ndarray:
+        """(H, W) uint8 wrist-camera segmentation: pixel = 1 + index of the first group whose
+        bodies it shows, 0 for the table and background, len(groups) + 1 for any other body.
+        ``bodies``: :meth:`pixel_bodies` already rendered for this step."""
+        root = self.pixel_bodies() if bodies is None else bodies
+        classes = np.where(root > 0, len(groups) + 1, 0).astype(np.uint8)
         for g in reversed(range(len(groups))):
             ids = [self.model.body(b).id for b in groups[g]]
             classes[np.isin(root, ids)] = g + 1

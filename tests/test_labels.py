@@ -8,8 +8,9 @@ from srlab.app import make_controller
 from srlab.config import LabelConfig
 from srlab.controller import SelfReplayController
 from srlab.datamodule import (Augmentation, FrameDataset, SelfReplayDataModule, jitter_colours,
+                              shuffle_groups,
                               paste_distractors, shuffle_others)
-from srlab.dataset import Frames, TrajectoryStore
+from srlab.dataset import FIXED_GROUP, DatasetError, Frames, TrajectoryStore, pack_segments
 from srlab.labels import reach_action, reach_velocity, reached, relative_bottleneck
 
 from conftest import typed_config
@@ -130,6 +131,64 @@ def test_network_augmentation_keys_reach_training():
     cfg = typed_config("network.colour_jitter=0.2", "network.distractors=0.5",
                        "network.shuffle_others=0.3")
     assert Augmentation.of(cfg.network) == Augmentation(0.3, 0.2, 0.5)
+    cfg = typed_config("network.stage_shuffle=0.7")
+    assert Augmentation.of(cfg.network).stage_shuffle == 0.7
+
+
+def _two_groups_and_the_gripper():
+    """A 64x64 frame: group 1 (a 'block in its zone', two colours), group 2, the gripper."""
+    image = np.full((64, 64, 3), 100, np.uint8)
+    classes, groups = np.zeros((64, 64), np.uint8), np.zeros((64, 64), np.uint8)
+    image[4:16, 4:16], groups[4:16, 4:16] = 180, 1  # the zone...
+    image[8:12, 8:12], groups[8:12, 8:12] = 30, 1  # ...and the block in it
+    image[40:48, 10:18], groups[40:48, 10:18] = 220, 2
+    image[30:64, 40:64], groups[30:64, 40:64] = 0, 3  # the gripper
+    classes[groups > 0] = 1
+    classes[groups == 3] = 2
+    return image, pack_segments(classes, groups, 2)
+
+
+def _where(image, value):
+    ys, xs = np.nonzero((image == value).all(-1))
+    return (ys.min(), xs.min(), ys.max() - ys.min(), xs.max() - xs.min()) if len(ys) else None
+
+
+def test_shuffle_groups_moves_each_group_whole_and_on_its_own():
+    image, segments = _two_groups_and_the_gripper()
+    rng = np.random.default_rng(0)
+    offsets = []
+    for _ in range(40):
+        out = shuffle_groups(image, segments, rng)
+        np.testing.assert_array_equal(out[30:, 40:], 0)  # the gripper never moves
+        block, other = _where(out, 30), _where(out, 220)
+        if block is None or other is None or block[2:] != (3, 3) or other[2:] != (7, 7):
+            continue  # moved partly out of view or behind the gripper
+        zone = (out[max(block[0] - 4, 0):block[0] + 8, max(block[1] - 4, 0):block[1] + 8] == 180)
+        assert zone.all(-1).sum() > 0  # the block stays in its zone
+        offsets.append((other[0] - block[0], other[1] - block[1]))
+    assert len(set(offsets)) > 5  # the groups stand anywhere relative to each other
+    assert (32, 2) in offsets  # ...and half the time where they were
+
+
+def test_stage_shuffle_reaches_the_stage_image_only_and_needs_object_groups():
+    image, segments = _two_groups_and_the_gripper()
+    n = 6
+    images, segs = np.repeat(image[None], n, 0), np.repeat(segments[None], n, 0)
+    poses = np.zeros((n, 4))
+    frames = Frames(images, segs, poses, poses + [0.01, 0, 0, 0], np.zeros(n, np.int64),
+                    np.arange(n))
+    data = FrameDataset(frames, np.arange(n), LabelConfig(), LIMITS, (0.005, 10),
+                        augment=Augmentation(stage_shuffle=1.0))
+    items = [data[i] for i in range(n)]
+    assert any((item["stage_image"].numpy() != image).any() for item in items)
+    for item in items:
+        np.testing.assert_array_equal(item["image"].numpy(), image)
+    old = Frames(images, segs & 3, poses, poses + [0.01, 0, 0, 0], np.zeros(n, np.int64),
+                 np.arange(n))
+    with pytest.raises(DatasetError, match="network.stage_shuffle"):
+        FrameDataset(old, np.arange(n), LabelConfig(), LIMITS, (0.005, 10),
+                     augment=Augmentation(stage_shuffle=1.0))
+    assert FIXED_GROUP == 63
 
 
 def test_train_and_validation_split_by_trajectory_never_by_frame(tmp_path):

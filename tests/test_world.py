@@ -179,3 +179,29 @@ def test_a_supersampled_wrist_image_is_the_mean_of_the_finer_render(world):
     # Edges are blended: colours no single sample has.
     assert len(np.unique(image.reshape(-1, 3), axis=0)) > len(np.unique(
         sharp[::2, ::2].reshape(-1, 3), axis=0))
+
+
+@pytest.mark.parametrize("task_name", TASKS)
+def test_every_object_is_a_group_of_its_own_where_it_was_placed(world, task_name):
+    from srlab.collect import object_groups
+
+    _, task, robot = world(f"task={task_name}")
+    for seed in range(3):
+        robot.reset(task.sample_placement(np.random.default_rng(seed)))
+        assert object_groups(task, robot) == [[o.body] for o in task.objects]
+
+
+def test_a_block_pushed_into_its_zone_is_one_group_with_it_and_the_held_are_none(world):
+    from srlab.collect import object_groups
+
+    _, task, robot = world("task=push")
+    placement = task.sample_placement(np.random.default_rng(0))
+    placement["block_1"] = placement["zone_1"].copy()
+    placement["block_1"][2] = task.objects[0].rest_z
+    robot.reset(placement)
+    assert object_groups(task, robot) == [["block_1", "zone_1"], ["block_2"], ["zone_2"]]
+    _, task, robot = world("task=cup")
+    placement = task.sample_placement(np.random.default_rng(0))
+    robot.reset(placement)
+    assert _grasp_and_lift(robot, task) > 0.08
+    assert object_groups(task, robot) == [["plate"]]
