@@ -36,6 +36,32 @@ from srlab.labels import reach_action, reached, relative_bottleneck
 from srlab.seeding import TRAIN, generator
 
 
+def _with_edges(mask: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """``mask`` and the table pixels beside it: in an anti-aliased image (robot.supersample)
+    those hold the object's blended edge, which erasing the mask alone leaves as a ghost."""
+    grown = mask.copy()
+    grown[1:] |= mask[:-1]
+    grown[:-1] |= mask[1:]
+    grown[:, 1:] |= mask[:, :-1]
+    grown[:, :-1] |= mask[:, 1:]
+    return mask | (grown & table)
+
+
+def _paste(out: np.ndarray, image: np.ndarray, mask: np.ndarray, allowed: np.ndarray,
+           rng: np.random.Generator, move: bool = True) -> np.ndarray:
+    """Copy ``image``'s ``mask`` pixels into ``out``, shifted by up to half the image (or in
+    place if not ``move``), where ``allowed``; returns the pixels written."""
+    h, w = mask.shape
+    dy, dx = (rng.integers(-h // 2, h // 2 + 1), rng.integers(-w // 2, w // 2 + 1)) if move \
+        else (0, 0)
+    src_y, dst_y = slice(max(0, -dy), min(h, h - dy)), slice(max(0, dy), min(h, h + dy))
+    src_x, dst_x = slice(max(0, -dx), min(w, w - dx)), slice(max(0, dx), min(w, w + dx))
+    written = np.zeros_like(mask)
+    written[dst_y, dst_x] = mask[src_y, src_x] & allowed[dst_y, dst_x]
+    out[written] = image[src_y, src_x][written[dst_y, dst_x]]
+    return written
+
+
 def shuffle_others(image: np.ndarray, segments: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Erase the objects a stage is not about and, half the time, paste them back shifted by up
     to half the image (onto table only, never over the reference or the gripper): where they
@@ -44,19 +70,14 @@ def shuffle_others(image: np.ndarray, segments: np.ndarray, rng: np.random.Gener
     image (H, W, 3) uint8; segments (H, W) uint8 (:func:`srlab.dataset.pack_segments`).
     """
     classes = segment_classes(segments)
-    others, table = classes == 1, classes == 0
-    if not others.any() or not table.any():
+    table = classes == 0
+    if not (classes == 1).any() or not table.any():
         return image
+    others = _with_edges(classes == 1, table)
     out = image.copy()
     out[others] = np.median(image[table], axis=0).astype(np.uint8)
     if rng.random() < 0.5:
-        h, w = others.shape
-        dy, dx = rng.integers(-h // 2, h // 2 + 1), rng.integers(-w // 2, w // 2 + 1)
-        src_y, dst_y = slice(max(0, -dy), min(h, h - dy)), slice(max(0, dy), min(h, h + dy))
-        src_x, dst_x = slice(max(0, -dx), min(w, w - dx)), slice(max(0, dx), min(w, w + dx))
-        moved = others[src_y, src_x] & (table | others)[dst_y, dst_x]
-        region = out[dst_y, dst_x]
-        region[moved] = image[src_y, src_x][moved]
+        _paste(out, image, others, table | others, rng)
     return out
 
 
@@ -74,19 +95,14 @@ def shuffle_groups(image: np.ndarray, segments: np.ndarray, rng: np.random.Gener
     table = groups == 0
     if not ids or not table.any():
         return image
-    out = image.copy()
+    masks = {g: _with_edges(groups == g, table) for g in ids}
     free = table | np.isin(groups, ids)
-    out[free & ~table] = np.median(image[table], axis=0).astype(np.uint8)
-    h, w = groups.shape
+    out = image.copy()
+    fill = np.median(image[table], axis=0).astype(np.uint8)
+    for mask in masks.values():
+        out[mask] = fill
     for g in rng.permutation(ids):
-        mask = groups == g
-        dy, dx = (0, 0) if rng.random() < 0.5 else (
-            rng.integers(-h // 2, h // 2 + 1), rng.integers(-w // 2, w // 2 + 1))
-        src_y, dst_y = slice(max(0, -dy), min(h, h - dy)), slice(max(0, dy), min(h, h + dy))
-        src_x, dst_x = slice(max(0, -dx), min(w, w - dx)), slice(max(0, dx), min(w, w + dx))
-        moved = mask[src_y, src_x] & free[dst_y, dst_x]
-        out[dst_y, dst_x][moved] = image[src_y, src_x][moved]
-        free[dst_y, dst_x][moved] = False
+        free &= ~_paste(out, image, masks[g], free, rng, move=rng.random() >= 0.5)
     return out
 
 
