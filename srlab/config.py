@@ -121,9 +121,12 @@ class RobotConfig:
     workspace_high: List[float] = field(default_factory=lambda: [0.35, 0.27, 0.35])
     start_pose: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.15, 0.0])
     image_size: int = 64
-    # Wrist images rendered at this many times image_size and area-averaged down to it
-    # (anti-aliasing; 1: one sample per pixel).
-    supersample: int = 1
+    # Wrist images rendered at this many times image_size and area-averaged down to it:
+    # anti-aliased, so an edge a fraction of a pixel away changes its pixel by that fraction
+    # (cut's pi_1 estimated its bottleneck 2.2 mm off with 1, 0.4 to 0.8 mm with 2:
+    # docs/results/2026-12-16_anti-aliasing-and-stages.md). 1: one sample per pixel, the
+    # worlds before 2026-12-16.
+    supersample: int = 2
     finger_friction: float = 1.0
     finger_open: float = 0.04  # m per finger; the closed target is 0
     settle_tolerance: float = 0.0005  # m, for move_to

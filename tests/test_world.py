@@ -166,7 +166,7 @@ def test_a_held_object_stays_put_in_the_grasp_through_self_replay_returns(world,
 def test_a_supersampled_wrist_image_is_the_mean_of_the_finer_render(world):
     """robot.supersample=2: each pixel the mean of the 2x2 samples of a render at twice the
     size, so an edge moving a fraction of a pixel shifts its pixel's colour in between."""
-    _, task, fine = world("task=cut", "robot.image_size=128")
+    _, task, fine = world("task=cut", "robot.image_size=128", "robot.supersample=1")
     _, _, smooth = world("task=cut", "robot.supersample=2")
     placement = task.sample_placement(np.random.default_rng(0))
     gripper = compose(placement["knife"], task.stages[0].bottleneck_offset)

@@ -17,7 +17,8 @@ a cue of the gripper's world yaw that the one demo scene confounds with the obje
           noslip_iterations="3"/>
   <visual>
     <!-- No multisampling and no shadow map: at 64x64 they cost 2x and 60x on a software
-         renderer and add nothing a keypoint network needs. -->
+         renderer. The wrist image is anti-aliased by supersampling instead (robot.supersample,
+         srlab/robot.py), which costs about a quarter more per render and tells millimetres apart. -->
     <quality offsamples="0" shadowsize="0"/>
     <headlight ambient="0.35 0.35 0.35" diffuse="0.4 0.4 0.4" specular="0 0 0"/>
     <global offwidth="640" offheight="480"/>
