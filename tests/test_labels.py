@@ -54,17 +54,22 @@ def test_shuffle_others_moves_only_the_other_objects():
     assert any(((out == 200).all(-1) & (segments == 0)).any() for out in outs)  # pasted elsewhere
 
 
+def _frame_dataset(images, segments, augment):
+    """A FrameDataset of stage-0 frames 1 cm from their bottleneck."""
+    n = len(images)
+    poses = np.zeros((n, 4))
+    frames = Frames(images, segments, poses, poses + [0.01, 0, 0, 0], np.zeros(n, np.int64),
+                    np.arange(n))
+    return FrameDataset(frames, np.arange(n), LabelConfig(), LIMITS, (0.005, 10), augment=augment)
+
+
 def test_the_stage_network_sees_the_other_objects_where_they_are():
     n = 6
     images = np.full((n, 64, 64, 3), 100, np.uint8)
     images[:, 5:15, 5:15] = 200
     segments = np.zeros((n, 64, 64), np.uint8)
     segments[:, 5:15, 5:15] = 1
-    poses = np.zeros((n, 4))
-    frames = Frames(images, segments, poses, poses + [0.01, 0, 0, 0], np.zeros(n, np.int64),
-                    np.arange(n))
-    data = FrameDataset(frames, np.arange(n), LabelConfig(), LIMITS, (0.005, 10),
-                        augment=Augmentation(shuffle_others=1.0))
+    data = _frame_dataset(images, segments, Augmentation(shuffle_others=1.0))
     items = [data[i] for i in range(n)]
     assert any((item["image"].numpy() != images[0]).any() for item in items)
     for item in items:
@@ -174,20 +179,13 @@ def test_stage_shuffle_reaches_the_stage_image_only_and_needs_object_groups():
     image, segments = _two_groups_and_the_gripper()
     n = 6
     images, segs = np.repeat(image[None], n, 0), np.repeat(segments[None], n, 0)
-    poses = np.zeros((n, 4))
-    frames = Frames(images, segs, poses, poses + [0.01, 0, 0, 0], np.zeros(n, np.int64),
-                    np.arange(n))
-    data = FrameDataset(frames, np.arange(n), LabelConfig(), LIMITS, (0.005, 10),
-                        augment=Augmentation(stage_shuffle=1.0))
+    data = _frame_dataset(images, segs, Augmentation(stage_shuffle=1.0))
     items = [data[i] for i in range(n)]
     assert any((item["stage_image"].numpy() != image).any() for item in items)
     for item in items:
         np.testing.assert_array_equal(item["image"].numpy(), image)
-    old = Frames(images, segs & 3, poses, poses + [0.01, 0, 0, 0], np.zeros(n, np.int64),
-                 np.arange(n))
     with pytest.raises(DatasetError, match="network.stage_shuffle"):
-        FrameDataset(old, np.arange(n), LabelConfig(), LIMITS, (0.005, 10),
-                     augment=Augmentation(stage_shuffle=1.0))
+        _frame_dataset(images, segs & 3, Augmentation(stage_shuffle=1.0))  # no groups recorded
     assert FIXED_GROUP == 63
 
 
