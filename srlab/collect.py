@@ -18,6 +18,7 @@ from srlab.dataset import DatasetError, TrajectoryStore, pack_segments
 from srlab.demo import Demo, reconstruct_held
 from srlab.geometry import compose, wrap_angle
 from srlab.labels import reach_velocity, relative_bottleneck, velocity_limits
+from srlab.robot import GRIPPER
 from srlab.seeding import COLLECT, REGRASP, RETURN_NOISE, generator
 from srlab.task import reversed_actions
 
@@ -40,19 +41,19 @@ def object_groups(task, robot) -> list[list[str]]:
     xy = {o.body: robot.body_pose(o.body)[:2] for o in objects}
     overlapping = {(a.body, b.body) for i, a in enumerate(objects) for b in objects[i + 1:]
                    if np.linalg.norm(xy[a.body] - xy[b.body]) < a.radius + b.radius}
-    group = {n: {n} for n in names}
-    for a, b in robot.touching_pairs(names) | overlapping:
+    # (one pass over the contacts: this runs for every recorded frame)
+    touching = robot.touching_pairs(names)
+    group = {n: {n} for n in [*names, GRIPPER]}
+    for a, b in touching | overlapping:
         if group[a] is not group[b]:
             merged = group[a] | group[b]
             for n in merged:
                 group[n] = merged
-    out, seen = [], set()
+    out, seen = [], {id(group[GRIPPER])}
     for n in names:
-        members = group[n]
-        if id(members) in seen or any(robot.touching_gripper(m) for m in members):
-            continue
-        seen.add(id(members))
-        out.append([m for m in names if m in members])
+        if id(group[n]) not in seen:
+            seen.add(id(group[n]))
+            out.append([m for m in names if m in group[n]])
     return out
 
 

@@ -29,6 +29,8 @@ from srlab.geometry import (
 
 GRIPPER_XML = Path(__file__).resolve().parent / "robots" / "gripper.xml"
 PREFIX = "robot/"
+# What :meth:`MujocoGripper.touching_pairs` calls the gripper.
+GRIPPER = "gripper"
 # Warnings that mean the simulation state can no longer be trusted.
 _FATAL_WARNINGS = ("mjWARN_BADQPOS", "mjWARN_BADQVEL", "mjWARN_BADQACC")
 # Deeper than this (m) between two geoms is a blow-up, not a contact.
@@ -193,13 +195,14 @@ class MujocoGripper:
         return touching
 
     def touching_pairs(self, bodies: Sequence[str]) -> set[tuple[str, str]]:
-        """Pairs of ``bodies`` in contact now (a part counting with the body it hangs from)."""
+        """Pairs of ``bodies``, and of a body with :data:`GRIPPER` (the gripper and its
+        fingers), in contact now; a part counts with the body it hangs from."""
         names = {self.model.body(b).id: b for b in bodies}
-        root = self.model.body_rootid
+        names[self._body] = GRIPPER
+        geoms = np.asarray(self.data.contact.geom)[: self.data.ncon]
         pairs = set()
-        for c in self.data.contact[: self.data.ncon]:
-            a = names.get(int(root[self.model.geom_bodyid[c.geom1]]))
-            b = names.get(int(root[self.model.geom_bodyid[c.geom2]]))
+        for a, b in self.model.body_rootid[self.model.geom_bodyid[geoms]].tolist():
+            a, b = names.get(a), names.get(b)
             if a and b and a != b:
                 pairs.add((min(a, b), max(a, b)))
         return pairs
