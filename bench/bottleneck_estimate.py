@@ -25,6 +25,7 @@ import torch
 
 from srlab.app import load_trained_run
 from srlab.attribution import true_stage
+from srlab.oracle import oracle_stage
 from srlab.geometry import compose, relative
 from srlab.seeding import eval_rng
 
@@ -37,9 +38,7 @@ def enter(task, robot, demo, placement, stage: int) -> bool:
     (straight to the true bottleneck, replay); False if one of them failed."""
     robot.reset(placement)
     for j in range(stage):
-        robot.move_to(demo.true_bottleneck(robot, j))
-        for action in demo.interaction_actions[j]:
-            robot.step(action)
+        oracle_stage(robot, demo, j)
         if true_stage(task, robot) != j + 1:
             return False
     return True
@@ -68,9 +67,7 @@ def main() -> None:
         with torch.no_grad():
             out = policy(policy.images_to_input(robot.observe()))
         # (the velocity head: what its unclipped command implies through the proportional law)
-        guess = out["relative_pose"] if "relative_pose" in out else \
-            out["action"] * policy.limits / torch.tensor(
-                [cfg.labels.gain_linear] * 3 + [cfg.labels.gain_yaw])
+        guess = out["relative_pose"] if "relative_pose" in out else policy.implied_pose(out["action"])
         guess = guess[0, j].numpy()
         print(row(name, guess, truth))
         return guess - truth

@@ -22,6 +22,7 @@ import torch
 
 from srlab.app import load_trained_run
 from srlab.attribution import true_stage
+from srlab.oracle import oracle_stage
 from srlab.seeding import eval_rng
 
 
@@ -51,11 +52,9 @@ def main() -> None:
         cells, wrong = [], 0
         for j in stages:
             seen = [p_true()]
-            robot.move_to(demo.true_bottleneck(robot, j), on_step=lambda: seen.append(p_true()))
+            oracle_stage(robot, demo, j, on_step=lambda: seen.append(p_true()))
             wrong += sum(p < 0.5 for p in seen)
             cells += [f"{seen[0]:.2f}", f"{min(seen):.2f}"]
-            for action in demo.interaction_actions[j]:
-                robot.step(action)
         print(f"| {name} | " + " | ".join(cells) + f" | {wrong} |")
     robot.close()
 

@@ -101,8 +101,13 @@ def _flat(value, prefix: str = "") -> dict:
     return {prefix[:-1]: value}
 
 
+def _under(key: str, prefixes) -> bool:
+    """``key`` is one of ``prefixes`` or inside one of them (``eval`` holds ``eval.seed``)."""
+    return any(key == k or key.startswith(k + ".") for k in prefixes)
+
+
 def _is_test_time(key: str) -> bool:
-    return any(key == k or key.startswith(k + ".") for k in TEST_TIME_KEYS)
+    return _under(key, TEST_TIME_KEYS)
 
 
 def config_dict(cfg: Config) -> dict:
@@ -168,9 +173,8 @@ def data_source(cfg: Config, record: dict, run_dir: Path) -> tuple[Path, dict] |
     old, new = _flat(lent.get("config") or {}), _flat(config_dict(cfg))
     # (a group's name first: "collector=random" says more than the first key it changes)
     for key, value in sorted(new.items(), key=lambda item: not item[0].endswith(".name")):
-        shapes_data = key not in NOT_DATA_KEYS and any(
-            key == k or key.startswith(k + ".") for k in DATA_KEYS)
-        if shapes_data and key in old and old[key] != value:
+        if _under(key, DATA_KEYS) and key not in NOT_DATA_KEYS and key in old \
+                and old[key] != value:
             shown = key[:-len(".name")] if key.endswith(".name") else key
             raise RecordError(f"{shown}={value}: data_from={source} was collected with "
                               f"{shown}={old[key]}")

@@ -17,6 +17,14 @@ from srlab.seeding import ORACLE_ERROR, eval_rng, generator
 from srlab.task import Task
 
 
+def oracle_stage(robot, demo: Demo, stage: int, goal: np.ndarray | None = None,
+                 on_step=None) -> None:
+    """Straight to ``stage``'s true bottleneck (or ``goal``), then replay its interaction.
+    ``on_step``: called before every control step of the move (see ``robot.move_to``)."""
+    robot.move_to(demo.true_bottleneck(robot, stage) if goal is None else goal, on_step=on_step)
+    for action in demo.interaction_actions[stage]:
+        robot.step(action)
+
 
 def oracle_episode(task: Task, robot, demo: Demo, placement, position_error: float = 0.0,
                    yaw_error: float = 0.0, rng: np.random.Generator | None = None) -> dict:
@@ -29,9 +37,7 @@ def oracle_episode(task: Task, robot, demo: Demo, placement, position_error: flo
                 angle = rng.uniform(0, 2 * math.pi)
                 goal[:2] += position_error * np.array([math.cos(angle), math.sin(angle)])
                 goal[3] += yaw_error * rng.choice([-1.0, 1.0])
-            robot.move_to(goal)
-            for action in demo.interaction_actions[j]:
-                robot.step(action)
+            oracle_stage(robot, demo, j, goal)
         physics = None
     except PhysicsError as err:
         physics = str(err)
