@@ -55,7 +55,8 @@ PHASE_ORDER = ("demo", "collect", "train", "eval")
 # the run itself and must match what the run directory was made with.
 TEST_TIME_KEYS = ("phase", "logger", "eval", "budget.eval_episodes", "budget.max_episode_steps",
                   "network.reached_threshold", "network.reached_agreement", "network.stage_gate",
-                  "network.reached_frames", "network.height", "head.reached_threshold")
+                  "network.stage_back_steps", "network.reached_frames", "network.height",
+                  "head.reached_threshold")
 
 
 # Config keys that shape the collected data: a run may train on another run's data
@@ -271,7 +272,8 @@ def make_controller(cfg: Config, policy, demo: Demo) -> SelfReplayController:
     return SelfReplayController(
         policy, demo, velocity_limits(cfg.robot.max_linear_speed, cfg.robot.max_yaw_rate),
         reached_threshold(cfg), agreement or None, cfg.labels.gain_linear,
-        cfg.network.stage_gate, cfg.network.reached_frames, cfg.network.height)
+        cfg.network.stage_gate, cfg.network.reached_frames, cfg.network.height,
+        cfg.network.stage_back_steps)
 
 
 def eval_robot(cfg: Config, task, robot):

@@ -342,6 +342,9 @@ class NetworkConfig:
     # Test time: the stage network's argmax runs only over stages up to the one after the last
     # replayed interaction (a stage is completed only by replaying it; going back stays free).
     stage_gate: bool = True
+    # Test time: going back below the stage after the last replayed interaction needs the stage
+    # network to name an earlier stage on this many control steps running (1: at once, the paper).
+    stage_back_steps: int = 1
     # Share of training frames in which the objects a stage is not about are erased and
     # pasted elsewhere (srlab.datamodule.shuffle_others; masks from the simulator's
     # segmentation). 0 trains on the frames exactly as the paper does.
@@ -375,6 +378,7 @@ class NetworkConfig:
         _require(0 <= self.stage_shuffle <= 1, "network.stage_shuffle", "must be in [0, 1]")
         _require(self.reached_agreement >= 0, "network.reached_agreement", "must be >= 0")
         _require(self.reached_frames >= 1, "network.reached_frames", "must be >= 1")
+        _require(self.stage_back_steps >= 1, "network.stage_back_steps", "must be >= 1")
         _require(self.height in HEIGHT_SOURCES, "network.height",
                  f"must be one of {HEIGHT_SOURCES}, not {self.height!r}")
 

@@ -10,7 +10,10 @@ the horizontal offset and the yaw (``policy.predict(image, dz)``).
 The stage is re-predicted every step, so a dropped object sends the robot back a stage. With
 ``stage_gate`` the argmax runs only over the stages the robot can be in: none beyond the one
 after the last interaction it replayed, since a stage is only ever completed by replaying its
-interaction (going back stays free).
+interaction (going back stays free). With ``back_steps`` > 1 the controller also remembers
+what it replayed: it stays in the stage after its last replayed interaction until the stage
+network has named an earlier stage on that many control steps running (a dropped object
+still sends it back, one misread frame does not).
 """
 
 from __future__ import annotations
@@ -38,7 +41,8 @@ class SelfReplayController:
 
     def __init__(self, policy, demo: Demo, limits: np.ndarray, reached_threshold: float = 0.5,
                  agreement_distance: float | None = None, gain_linear: float = 1.0,
-                 stage_gate: bool = False, reached_frames: int = 1, height: str = "learned"):
+                 stage_gate: bool = False, reached_frames: int = 1, height: str = "learned",
+                 back_steps: int = 1):
         """``agreement_distance`` (m): if set, r_j fires only while pi_j agrees the bottleneck
         is that close (its unsaturated command is gain * distance). ``reached_frames``: the
         replay starts only once r_j has said "reached" on that many control steps running,
@@ -46,7 +50,10 @@ class SelfReplayController:
         ``stage_gate``: see the module; call :meth:`reset` at the start of every episode and
         :meth:`replayed` after every replayed interaction. ``height``: "learned" (the
         paper: from the image) or "demo" (see the module; :meth:`decide` then needs the
-        gripper's height)."""
+        gripper's height). ``back_steps``: see the module (1: the stage network alone, the
+        paper)."""
+        if back_steps < 1:
+            raise ValueError(f"back_steps must be at least 1, got {back_steps}")
         if height not in HEIGHT_SOURCES:
             raise ValueError(f"height must be one of {HEIGHT_SOURCES}, got {height!r}")
         self.height = height
@@ -55,6 +62,9 @@ class SelfReplayController:
         self.streak = (None, 0)  # (stage, control steps running that r_stage said reached)
         self.stage_gate = stage_gate
         self.furthest = 0  # the highest stage the robot can be in this episode
+        self.back_steps = back_steps
+        self.expected = 0  # the stage after the last replayed interaction
+        self.back = 0  # control steps running that the stage network named an earlier one
         self.agreement_distance = agreement_distance
         self.gain_linear = gain_linear
         self.demo = demo
@@ -66,12 +76,13 @@ class SelfReplayController:
 
     def reset(self) -> None:
         """A new episode: nothing has been replayed yet."""
-        self.furthest = 0
+        self.furthest = self.expected = self.back = 0
         self.streak = (None, 0)
 
     def replayed(self, stage: int) -> None:
         """``stage``'s interaction was just replayed: the next stage becomes possible."""
         self.furthest = max(self.furthest, stage + 1)
+        self.expected, self.back = stage + 1, 0
         self.streak = (None, 0)
 
     def decide(self, image: np.ndarray, height: float | None = None) -> Decision:
@@ -88,9 +99,18 @@ class SelfReplayController:
         return self.policy.predict(image, dz=self.demo.bottleneck_poses[:, 2] - height)
 
     def stage_of(self, out: dict) -> int:
-        """The stage the networks' output ``out`` (of ``policy.predict``) says, gated."""
+        """The stage the networks' output ``out`` (of ``policy.predict``) says, gated and
+        remembered; call once per control step."""
         probs = out["stage_probs"][0]
-        return int(np.argmax(probs[: self.furthest + 1] if self.stage_gate else probs))
+        j = int(np.argmax(probs[: self.furthest + 1] if self.stage_gate else probs))
+        if j >= self.expected:
+            self.back = 0
+            return j
+        self.back += 1
+        if self.back < self.back_steps:
+            return self.expected
+        self.expected, self.back = j, 0  # back a stage: from here the network leads again
+        return j
 
     def decision(self, out: dict, j: int) -> Decision:
         """What stage ``j``'s reaching and reached networks say in ``out``."""

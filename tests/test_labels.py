@@ -276,6 +276,27 @@ def test_stage_gate_allows_no_stage_beyond_the_next_unreplayed_one():
     assert ungated.decide(image).stage == 1
 
 
+def test_stage_memory_goes_back_only_after_enough_steps_naming_an_earlier_stage():
+    image = np.zeros((64, 64, 3), np.uint8)
+    policy = _Policy([0.9, 0.1], [[0.0] * 4, [0.0] * 4], [0.0, 0.0])
+    controller = SelfReplayController(policy, _Demo(), LIMITS, 0.5, stage_gate=True,
+                                      back_steps=3)
+    assert controller.decide(image).stage == 0  # nothing replayed: stage 0 as the net says
+    controller.replayed(0)
+    assert [controller.decide(image).stage for _ in range(4)] == [1, 1, 0, 0]
+    controller.replayed(0)
+    policy.out["stage_probs"] = np.array([[0.9, 0.1]])
+    assert [controller.decide(image).stage for _ in range(2)] == [1, 1]
+    policy.out["stage_probs"] = np.array([[0.2, 0.8]])  # one step of stage 1 breaks the run
+    assert controller.decide(image).stage == 1
+    policy.out["stage_probs"] = np.array([[0.9, 0.1]])
+    assert [controller.decide(image).stage for _ in range(3)] == [1, 1, 0]
+    controller.reset()
+    assert controller.decide(image).stage == 0
+    with pytest.raises(ValueError, match="back_steps"):
+        SelfReplayController(policy, _Demo(), LIMITS, 0.5, back_steps=0)
+
+
 
 # -- the controller as a run's config builds it (srlab.app.make_controller) ---------------------
 # The paper's controller, one frame, the image alone: what these tests vary one key of.
@@ -303,6 +324,10 @@ def test_stage_gate_from_the_config_reaches_the_controller():
     assert _controller(later).decide(image).stage == 0  # network.stage_gate defaults on
     assert _controller(later, "network.stage_gate=true").decide(image).stage == 0
     assert _controller(later, "network.stage_gate=false").decide(image).stage == 1
+    assert _controller(later).back_steps == 1  # the paper's: the stage network alone
+    assert _controller(later, "network.stage_back_steps=10").back_steps == 10
+    with pytest.raises(ValueError, match="network.stage_back_steps"):
+        typed_config("task=cup", "network.stage_back_steps=0")
 
 
 def test_reached_agreement_and_threshold_from_the_config_reach_the_controller():
