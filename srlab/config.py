@@ -343,8 +343,9 @@ class NetworkConfig:
     # replayed interaction (a stage is completed only by replaying it; going back stays free).
     stage_gate: bool = True
     # Test time: going back below the stage after the last replayed interaction needs the stage
-    # network to name an earlier stage on this many control steps running (1: at once, the paper).
-    stage_back_steps: int = 1
+    # network to name an earlier stage on this many control steps running (100: 5 s at 20 Hz;
+    # 1: at once, the paper).
+    stage_back_steps: int = 100
     # Share of training frames in which the objects a stage is not about are erased and
     # pasted elsewhere (srlab.datamodule.shuffle_others; masks from the simulator's
     # segmentation). 0 trains on the frames exactly as the paper does.

@@ -324,8 +324,8 @@ def test_stage_gate_from_the_config_reaches_the_controller():
     assert _controller(later).decide(image).stage == 0  # network.stage_gate defaults on
     assert _controller(later, "network.stage_gate=true").decide(image).stage == 0
     assert _controller(later, "network.stage_gate=false").decide(image).stage == 1
-    assert _controller(later).back_steps == 1  # the paper's: the stage network alone
-    assert _controller(later, "network.stage_back_steps=10").back_steps == 10
+    assert _controller(later).back_steps == 100  # the default: 5 s at 20 Hz
+    assert _controller(later, "network.stage_back_steps=1").back_steps == 1  # the paper's
     with pytest.raises(ValueError, match="network.stage_back_steps"):
         typed_config("task=cup", "network.stage_back_steps=0")
 
