@@ -29,6 +29,10 @@ MAX_YAW_ERROR = math.radians(10)
 BLOCK_R = math.hypot(*BLOCK_HALF[:2])
 ZONE_R = math.hypot(*ZONE_HALF)
 PUSHER_R = 0.025
+# The pusher rises this high (TCP, m above the table) after each push, as an operator lifts a
+# tool clear: from there the wrist camera sees the whole placement area, so the next block is
+# in view wherever it stands (at 0.08 it was out of view in 6 of 20 test scenes).
+LIFT_Z = 0.18
 
 
 def _push(name: str, block: str) -> Stage:
@@ -38,7 +42,7 @@ def _push(name: str, block: str) -> Stage:
         # Close the gap, then push the block by exactly the zone's distance.
         Move((APPROACH_GAP + ZONE_AHEAD, 0, 0, 0), speed=0.04),
         Move((-0.02, 0, 0, 0), speed=0.04),
-        Move((0, 0, 0.06, 0), speed=0.06),
+        Move((0, 0, LIFT_Z - PUSH_Z, 0), speed=0.08),
     ))
 
 
