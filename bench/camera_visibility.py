@@ -1,13 +1,17 @@
 """How much of each stage's reference object the wrist camera sees at the stage's bottleneck
 (the earlier stages done by the oracle, so a held object hangs in the view as at test time),
-and whether every object is in view from the start pose.
+whether every object is in view from the start pose, and how much of the next stage's
+reference object is in view where each replayed interaction hands over to the next stage.
 
     python bench/camera_visibility.py [--tasks cup fork ...] [--configs 6] [--eval-seed 2000]
 
 Prints, per task: the share of test configurations in which every object shows at least 3
-pixels from the start pose, and per stage the median number of the reference object's pixels
-at its bottleneck, out of 64 x 64. What the camera cannot see, no network can reach: a target
-hidden behind the held object (a dozen pixels) cannot be aligned to a millimetre.
+pixels from the start pose, per stage the median number of the reference object's pixels
+at its bottleneck, out of 64 x 64, and per handover the configurations in which the next
+stage's reference object shows fewer than ``FEW`` pixels. What the camera cannot see, no
+network can reach: a target hidden behind the held object (a dozen pixels) cannot be aligned
+to a millimetre, and a next object out of view at the handover must be found some other way
+(push's pusher, lifted only 8 cm, lost block 2 in 6 of 20 scenes).
 """
 
 from __future__ import annotations
@@ -22,6 +26,8 @@ from srlab.config import compose_config, group_options, validate
 from srlab.operator import ScriptedOperator
 from srlab.seeding import demo_rng, eval_rng
 
+FEW = 20  # pixels of 64 x 64: an object at the edge of the view or out of it
+
 
 def visibility(task_name: str, configs: int, eval_seed: int) -> str:
     cfg = validate(compose_config([f"task={task_name}"]))
@@ -30,6 +36,7 @@ def visibility(task_name: str, configs: int, eval_seed: int) -> str:
     try:
         demo = ScriptedOperator(task, robot).demonstrate(task.sample_placement(demo_rng(0)))
         seen = {j: [] for j in range(demo.num_stages)}
+        handover = {j: [] for j in range(1, demo.num_stages)}
         covered = []
         for i in range(configs):
             robot.reset(task.sample_placement(eval_rng(eval_seed, i)))
@@ -40,10 +47,15 @@ def visibility(task_name: str, configs: int, eval_seed: int) -> str:
                 seen[j].append(int((robot.body_classes([[demo.references[j]]]) == 1).sum()))
                 for action in demo.interaction_actions[j]:
                     robot.step(action)
+                if j + 1 < demo.num_stages:
+                    classes = robot.body_classes([[demo.references[j + 1]]])
+                    handover[j + 1].append(int((classes == 1).sum()))
     finally:
         robot.close()
     stages = ", ".join(f"stage {j} {np.median(v):.0f}" for j, v in seen.items())
-    return f"| {task_name} | {np.mean(covered):.2f} | {stages} |"
+    handovers = ", ".join(f"to stage {j} {sum(p < FEW for p in v)} of {configs}"
+                          for j, v in handover.items()) or "-"
+    return f"| {task_name} | {np.mean(covered):.2f} | {stages} | {handovers} |"
 
 
 def main() -> None:
@@ -52,8 +64,9 @@ def main() -> None:
     parser.add_argument("--configs", type=int, default=6)
     parser.add_argument("--eval-seed", type=int, default=2000)
     args = parser.parse_args()
-    print("| task | all objects in view from the start | reference pixels at the bottleneck (median) |")
-    print("|---|---:|---|")
+    print("| task | all objects in view from the start | reference pixels at the bottleneck "
+          f"(median) | next reference under {FEW} pixels at the handover |")
+    print("|---|---:|---|---|")
     for name in args.tasks:
         print(visibility(name, args.configs, args.eval_seed))
 
