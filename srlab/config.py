@@ -354,8 +354,10 @@ class NetworkConfig:
     # this fraction (srlab.datamodule.jitter_colours): for a moved light. 0: off (the paper).
     colour_jitter: float = 0.0
     # Share of training frames given 1 to 4 flat shapes of any colour on the table (pixels
-    # from the simulator's segmentation): for distractors. 0: off (the paper).
-    distractors: float = 0.0
+    # from the simulator's segmentation): for distractors. 0: off (the paper). 0.5 since
+    # 2026-12-16: fork, hammer, cut and cup on eval.seed=2000 won 38 more of 80 episodes with
+    # 4 distractors, 3 fewer clean.
+    distractors: float = 0.5
     # Share of the stage net's training frames in which each group of objects that touch or
     # overlap is moved on its own (srlab.datamodule.shuffle_groups): the one scene's
     # arrangement of the groups then tells no stage. 0: off (the paper).

@@ -236,10 +236,10 @@ def test_noisy_returns_wander_but_still_end_at_the_bottleneck(world, tmp_path):
 
 
 def test_the_training_and_test_time_options_run_end_to_end_on_the_smoke_budget(tmp_path):
-    """The reaching and training options that default off, all at once: the run trains,
+    """Reaching and training options away from their defaults, all at once: the run trains,
     evaluates and records them."""
     options = ("head=pose_log", "network.lr_schedule=cosine", "network.colour_jitter=0.3",
-               "network.distractors=0.5", "network.reached_frames=2", "network.height=demo",
+               "network.distractors=0.25", "network.reached_frames=2", "network.height=demo",
                "collector=random", "collector.return_noise=0.5")
     result = run_srlab("budget=smoke", "logger=none", "eval.videos=0", *options,
                        f"hydra.run.dir={tmp_path}")
@@ -248,6 +248,6 @@ def test_the_training_and_test_time_options_run_end_to_end_on_the_smoke_budget(t
     assert r["episodes"] == 2 and len(r["per_episode"]) == 2
     assert r["training"]["epochs"] > 0 and (tmp_path / "policy.ckpt").is_file()
     composed = "".join(p.read_text() for p in (tmp_path / ".hydra").glob("*/config.yaml"))
-    for key, value in (("colour_jitter", "0.3"), ("distractors", "0.5"), ("return_noise", "0.5"),
+    for key, value in (("colour_jitter", "0.3"), ("distractors", "0.25"), ("return_noise", "0.5"),
                        ("pose_transform", "log"), ("lr_schedule", "cosine"), ("height", "demo")):
         assert f"{key}: {value}" in composed, key
