@@ -25,8 +25,8 @@ import torch
 
 from srlab.app import load_trained_run
 from srlab.attribution import true_stage
-from srlab.oracle import oracle_stage
 from srlab.geometry import compose, relative
+from srlab.oracle import oracle_stage
 from srlab.seeding import eval_rng
 
 FIELD_MM = (-6, -3, -1.5, 1.5, 3, 6)

@@ -29,6 +29,11 @@ from srlab.seeding import demo_rng, eval_rng
 FEW = 20  # pixels of 64 x 64: an object at the edge of the view or out of it
 
 
+def pixels(robot, body: str) -> int:
+    """How many wrist-camera pixels show ``body`` now."""
+    return int((robot.body_classes([[body]]) == 1).sum())
+
+
 def visibility(task_name: str, configs: int, eval_seed: int) -> str:
     cfg = validate(compose_config([f"task={task_name}"]))
     task = make_task(cfg.task)
@@ -44,12 +49,11 @@ def visibility(task_name: str, configs: int, eval_seed: int) -> str:
             covered.append(all((classes == k + 1).sum() >= 3 for k in range(len(task.objects))))
             for j in range(demo.num_stages):
                 robot.move_to(demo.true_bottleneck(robot, j))
-                seen[j].append(int((robot.body_classes([[demo.references[j]]]) == 1).sum()))
+                seen[j].append(pixels(robot, demo.references[j]))
                 for action in demo.interaction_actions[j]:
                     robot.step(action)
                 if j + 1 < demo.num_stages:
-                    classes = robot.body_classes([[demo.references[j + 1]]])
-                    handover[j + 1].append(int((classes == 1).sum()))
+                    handover[j + 1].append(pixels(robot, demo.references[j + 1]))
     finally:
         robot.close()
     stages = ", ".join(f"stage {j} {np.median(v):.0f}" for j, v in seen.items())

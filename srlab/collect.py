@@ -18,6 +18,7 @@ from srlab.dataset import DatasetError, TrajectoryStore, pack_segments
 from srlab.demo import Demo, reconstruct_held
 from srlab.geometry import compose, wrap_angle
 from srlab.labels import reach_velocity, relative_bottleneck, velocity_limits
+from srlab.oracle import oracle_stage
 from srlab.robot import GRIPPER
 from srlab.seeding import COLLECT, REGRASP, RETURN_NOISE, generator
 from srlab.task import reversed_actions
@@ -197,9 +198,7 @@ class RandomCollector:
     def replay_interaction(self, stage: int, state: dict) -> None:
         """From the bottleneck, replay the demo's interaction: the scene moves to the next stage."""
         robot = self.robot
-        robot.move_to(self.bottleneck(stage))
-        for action in self.demo.interaction_actions[stage]:
-            robot.step(action)
+        oracle_stage(robot, self.demo, stage, self.bottleneck(stage))
         state["replays"].append({"stage": stage, "progress_after": self.task.progress(robot),
                                  "end_pose": [float(v) for v in robot.pose()]})
         self.interaction_ends[stage + 1] = robot.pose()

@@ -59,12 +59,8 @@ class SelfReplayController:
         self.height = height
         self.policy = policy
         self.reached_frames = reached_frames
-        self.streak = (None, 0)  # (stage, control steps running that r_stage said reached)
         self.stage_gate = stage_gate
-        self.furthest = 0  # the highest stage the robot can be in this episode
         self.back_steps = back_steps
-        self.expected = 0  # the stage after the last replayed interaction
-        self.back = 0  # control steps running that the stage network named an earlier one
         self.agreement_distance = agreement_distance
         self.gain_linear = gain_linear
         self.demo = demo
@@ -73,11 +69,14 @@ class SelfReplayController:
         # Reaching keeps the grip the operator had at each bottleneck (open before a grasp,
         # closed while carrying).
         self.grips = [float(a[0][4]) for a in demo.interaction_actions]
+        self.reset()
 
     def reset(self) -> None:
         """A new episode: nothing has been replayed yet."""
-        self.furthest = self.expected = self.back = 0
-        self.streak = (None, 0)
+        self.furthest = 0  # the highest stage the robot can be in this episode
+        self.expected = 0  # the stage after the last replayed interaction
+        self.back = 0  # control steps running that the stage network named an earlier one
+        self.streak = (None, 0)  # (stage, control steps running that r_stage said reached)
 
     def replayed(self, stage: int) -> None:
         """``stage``'s interaction was just replayed: the next stage becomes possible."""
