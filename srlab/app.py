@@ -460,8 +460,8 @@ def _evaluate(cfg: Config, task, robot, run_dir: Path, demo: Demo, logger, recor
         else:
             result = phase_oracle(cfg, task, robot, demo)
         method = record.get("method", method_name(cfg))
-        paper = paper_success(record.get("collector", cfg.collector.name), task.name) \
-            if result["kind"] == "eval" else None
+        paper = paper_success(record.get("collector", cfg.collector.name), task.name,
+                              demo.num_stages) if result["kind"] == "eval" else None
         main = (result["clean"] and "success_rate" not in record
                 and (result["kind"] == "oracle") == (method == "oracle"))
         evaluation = {

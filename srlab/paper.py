@@ -6,9 +6,18 @@ TABLE1 = {
     "active": {"cup": 88, "fork": 83, "stack": 73, "cut": 73, "insert": 73, "push": 77,
                "pan": 73, "hammer": 73},
 }
+# Table 1's stack has all 4 stages; the stages experiment (Active Self-Replay, its own test
+# set of 10 configurations) stops it after 1 (grasp A) or 2 (A on the pad). The paper gives no
+# Random number for it.
+STACK_STAGES = {"active": {1: 100, 2: 90, 4: 80}}
+STACK_STAGES_DEFAULT = 4
 
 
-def paper_success(method: str, task: str) -> float | None:
-    """The paper's Table 1 success rate (0..1) for a collector and task, if it has one."""
-    value = TABLE1.get(method, {}).get(task)
+def paper_success(method: str, task: str, stages: int | None = None) -> float | None:
+    """The paper's success rate (0..1) for a collector and task, if it has one: Table 1, or
+    for stack with fewer than its 4 stages the stages experiment."""
+    if task == "stack" and stages is not None and stages != STACK_STAGES_DEFAULT:
+        value = STACK_STAGES.get(method, {}).get(stages)
+    else:
+        value = TABLE1.get(method, {}).get(task)
     return None if value is None else value / 100

@@ -136,6 +136,7 @@ def load_runs(run_dirs: list[Path]) -> Collection:
                 "episodes": record["episodes"], "successes": record["successes"],
                 "success_rate": record["success_rate"], "seed": run.get("seed"),
                 "frames": (run.get("collection") or {}).get("frames"),
+                "stages": len((run.get("demo") or {}).get("bottleneck_poses") or []) or None,
                 "first_failures": _first_failures(record),
                 "run_dir": str(d), "record": record["id"]})
             where = record["id"] if record["id"] == RESULTS_FILE else f"{EVALS_DIR}/{record['id']}"
@@ -158,6 +159,7 @@ def summary_rows(entries: list[dict]) -> list[dict]:
         successes = sum(e["successes"] for e in members)
         total = sum(e["episodes"] for e in members)
         frames = [e["frames"] for e in members]
+        stages = members[0]["stages"]  # task.stages is an override, so one value per group
         # (the paper's number beside a clean measurement only: not a smoke test, not perturbed)
         clean = evaluation == "-" and method != "oracle" and budget != "smoke"
         failures = None
@@ -176,7 +178,7 @@ def summary_rows(entries: list[dict]) -> list[dict]:
             "mean": float(rates.mean()), "std": float(rates.std()),
             "wilson_95": wilson_interval(successes, total), "episodes": total,
             "mean_frames": float(np.mean(frames)) if all(f is not None for f in frames) else None,
-            "paper": paper_success(method, task) if clean else None,
+            "paper": paper_success(method, task, stages) if clean else None,
             "successes": successes, "first_failures": failures})
     return rows
 

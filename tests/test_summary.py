@@ -45,6 +45,22 @@ def test_summary_groups_by_the_other_overrides(tmp_path):
     assert [r["mean"] for r in rows] == [0.5, 0.9]
 
 
+def test_stack_with_fewer_stages_is_set_beside_the_papers_stages_experiment(tmp_path):
+    dirs = []
+    for stages, k in ((1, 20), (2, 19), (4, 17)):
+        path = _run(tmp_path / f"stack{stages}", "stack", 0, k)
+        r = json.loads((path / "results.json").read_text())
+        r["collector"] = "active"
+        r["overrides"] = ["task=stack"] + ([f"task.stages={stages}"] if stages != 4 else [])
+        r["demo"] = {"bottleneck_poses": [[0.0] * 4] * stages}
+        (path / "results.json").write_text(json.dumps(r))
+        dirs.append(path)
+    rows = summary_rows(load_runs(dirs).entries)
+    paper = {r["overrides"]: r["paper"] for r in rows}
+    # the stages experiment's 100/90 for 1 and 2 stages; Table 1's 73 for the full task
+    assert paper == {"task.stages=1": 1.0, "task.stages=2": 0.9, "": 0.73}
+
+
 def _record(run_dir, number, successes, episodes=20, **settings):
     path = run_dir / "evals" / f"{number:03d}"
     path.mkdir(parents=True)
