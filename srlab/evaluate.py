@@ -14,7 +14,7 @@ import numpy as np
 from srlab.attribution import first_failure, true_stage
 from srlab.controller import SelfReplayController
 from srlab.demo import reconstruct_held
-from srlab.geometry import compose, pose_error
+from srlab.geometry import compose, pose_error, wrap_angle
 from srlab.labels import velocity_limits
 from srlab.perturb import Disturbance, Perturbations
 from srlab.pictures import side_by_side, upscale
@@ -22,6 +22,12 @@ from srlab.robot import PhysicsError
 from srlab.seeding import eval_rng
 
 VIDEO_EVERY = 2  # keep every 2nd control step in the videos
+
+
+def turn_deg(robot, demo, stage: int) -> float:
+    """The yaw (deg, signed, in (-180, 180]) the gripper must turn to the stage's true
+    bottleneck from where it is now."""
+    return math.degrees(wrap_angle(demo.true_bottleneck(robot, stage)[3] - robot.pose()[3]))
 
 
 def run_episode(task, robot, controller: SelfReplayController, placement, max_steps: int,
@@ -41,6 +47,9 @@ def run_episode(task, robot, controller: SelfReplayController, placement, max_st
             video.append(side_by_side(robot.render(height=128, width=170), upscale(wrist, 128)))
 
     tolerance = (task.cfg.reached_position, math.radians(task.cfg.reached_yaw_deg))
+    # Per stage, the yaw (deg, signed) from the gripper to the true bottleneck where the
+    # stage's reach begins: at the start, then where each replayed interaction ends.
+    turns = [turn_deg(robot, demo, 0)]
     trace = []  # what was decided against what was true, every step outside a replay
     try:
         while robot.steps < max_steps:
@@ -76,6 +85,8 @@ def run_episode(task, robot, controller: SelfReplayController, placement, max_st
                 frame()
                 robot.step(action)
             alignment["progress_after"] = task.progress(robot)
+            if j + 1 < demo.num_stages and len(turns) == j + 1:
+                turns.append(turn_deg(robot, demo, j + 1))
             controller.replayed(j)
             if disturbance is not None:
                 disturbance.stage_ended(j)
@@ -87,7 +98,7 @@ def run_episode(task, robot, controller: SelfReplayController, placement, max_st
     progress = task.progress(robot) if not end.startswith("physics") else 0
     success = progress == task.num_stages
     record = {"success": success, "stages_completed": progress, "steps": robot.steps,
-              "end": end, "alignments": alignments,
+              "end": end, "alignments": alignments, "start_turn_deg": turns,
               "first_failure": first_failure(trace, alignments, end, success)}
     if disturbance is not None:
         record["disturbance"] = disturbance.applied

@@ -94,6 +94,26 @@ def _first_failures(record: dict) -> dict | None:
     return None  # (an evaluation from before failures were attributed)
 
 
+# The largest yaw (deg) any stage of an episode had to turn through where its reach began.
+TURN_BINS = ((0, 45), (45, 90), (90, 181))
+
+
+def _turns(record: dict) -> dict | None:
+    """{bin label: [successes, episodes]} by the episode's largest start turn, or None for an
+    evaluation from before the turns were recorded."""
+    episodes = record.get("per_episode") or []
+    if not episodes or not all("start_turn_deg" in e for e in episodes):
+        return None
+    out = {f"{lo}-{min(hi, 180)}": [0, 0] for lo, hi in TURN_BINS}
+    for e in episodes:
+        turn = max(abs(t) for t in e["start_turn_deg"])
+        lo, hi = next(b for b in TURN_BINS if b[0] <= turn < b[1])
+        cell = out[f"{lo}-{min(hi, 180)}"]
+        cell[0] += bool(e["success"])
+        cell[1] += 1
+    return out
+
+
 def load_runs(run_dirs: list[Path]) -> Collection:
     found = Collection()
     for d in map(Path, run_dirs):
@@ -137,7 +157,7 @@ def load_runs(run_dirs: list[Path]) -> Collection:
                 "success_rate": record["success_rate"], "seed": run.get("seed"),
                 "frames": (run.get("collection") or {}).get("frames"),
                 "stages": len((run.get("demo") or {}).get("bottleneck_poses") or []) or None,
-                "first_failures": _first_failures(record),
+                "first_failures": _first_failures(record), "turns": _turns(record),
                 "run_dir": str(d), "record": record["id"]})
             where = record["id"] if record["id"] == RESULTS_FILE else f"{EVALS_DIR}/{record['id']}"
             found.shown.append((str(d), where, f"{method}, {evaluation_label(record)}, "
@@ -170,6 +190,10 @@ def summary_rows(entries: list[dict]) -> list[dict]:
                     into = failures.setdefault(kind, {})
                     for j, n in per_stage.items():
                         into[j] = into.get(j, 0) + n
+        turns = None
+        if all(e["turns"] is not None for e in members):
+            turns = {k: [sum(e["turns"][k][i] for e in members) for i in (0, 1)]
+                     for k in members[0]["turns"]}
         rows.append({
             "task": task, "method": method, "network": network, "head": head, "budget": budget,
             "overrides": other, "evaluation": evaluation,
@@ -179,7 +203,7 @@ def summary_rows(entries: list[dict]) -> list[dict]:
             "wilson_95": wilson_interval(successes, total), "episodes": total,
             "mean_frames": float(np.mean(frames)) if all(f is not None for f in frames) else None,
             "paper": paper_success(method, task, stages) if clean else None,
-            "successes": successes, "first_failures": failures})
+            "successes": successes, "first_failures": failures, "turns": turns})
     return rows
 
 
@@ -221,6 +245,23 @@ def attribution_markdown(rows: list[dict]) -> str:
     return "\n".join(lines) if len(lines) > 2 else ""
 
 
+def turns_markdown(rows: list[dict]) -> str:
+    """Per row: successes of episodes by the largest yaw a stage had to turn through where its
+    reach began (from the true poses; the collector's far starts turn by up to half of
+    ``collector.yaw_range_deg`` either way)."""
+    bins = [f"{lo}-{min(hi, 180)}" for lo, hi in TURN_BINS]
+    lines = ["| task | method | overrides | evaluation | test set | "
+             + " | ".join(f"turn {b} deg" for b in bins) + " |",
+             "|---|---|---|---|---|" + "---:|" * len(bins)]
+    for r in rows:
+        if r["turns"] is None:
+            continue
+        cells = [f"{r['turns'][b][0]}/{r['turns'][b][1]}" for b in bins]
+        lines.append(f"| {r['task']} | {r['method']} | {r['overrides'] or '-'} | "
+                     f"{r['evaluation']} | {r['test_set']} | {' | '.join(cells)} |")
+    return "\n".join(lines) if len(lines) > 2 else ""
+
+
 def notes(found: Collection) -> str:
     """Which record every number comes from, and what was left out."""
     lines = ["Evaluations shown:"] + [f"- {d}: {rec} ({why})" for d, rec, why in found.shown]
@@ -254,6 +295,10 @@ def render(found: Collection) -> str:
     failures = attribution_markdown(rows)
     if failures:
         table += f"\n\nFirst failures (episodes; per stage s<j>):\n\n{failures}"
+    turns = turns_markdown(rows)
+    if turns:
+        table += ("\n\nSuccesses by the largest yaw a stage began turned from its bottleneck "
+                  f"(successes/episodes):\n\n{turns}")
     return f"{table}\n\n{notes(found)}"
 
 

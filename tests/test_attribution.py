@@ -2,6 +2,7 @@
 failure of every episode."""
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -9,10 +10,11 @@ import pytest
 from srlab.app import make_controller
 from srlab.attribution import OracleParts, first_failure
 from srlab.evaluate import evaluate
+from srlab.geometry import wrap_angle
 from srlab.labels import reach_velocity, relative_bottleneck, velocity_limits
 from srlab.operator import ScriptedOperator
 from srlab.oracle import run_oracle
-from srlab.seeding import demo_rng
+from srlab.seeding import demo_rng, eval_rng
 
 from conftest import SMOKE_RUN, copy_run, run_srlab
 
@@ -37,6 +39,11 @@ def test_with_every_part_replaced_evaluation_is_the_oracle_check(world, override
     for r in records:  # replayed inside the tolerance, every stage once
         assert [a["stage"] for a in r["alignments"]] == list(range(task.num_stages))
         assert all(a["inside_tolerance"] for a in r["alignments"])
+        assert len(r["start_turn_deg"]) == task.num_stages
+    # the turn each stage began with, as the true poses give it: here stage 0's from home
+    robot.reset(task.sample_placement(eval_rng(1000, 1)))
+    home_turn = math.degrees(wrap_angle(demo.true_bottleneck(robot, 0)[3] - robot.pose()[3]))
+    assert records[1]["start_turn_deg"][0] == pytest.approx(home_turn, abs=1e-6)
 
 
 class _Still:

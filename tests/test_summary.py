@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from srlab.summary import load_runs, markdown, notes, summary_rows
+from srlab.summary import load_runs, markdown, notes, render, summary_rows
 
 
 def _run(path, task, seed, successes, episodes=20):
@@ -86,3 +86,17 @@ def test_summary_reads_every_evaluation_record_and_names_the_one_behind_each_num
     assert f"{runs[0]}: evals/002 (random, -, test set 1000 x 20)" in text
     assert f"{runs[0]}: evals/001 (random, distractors=4, test set 1000 x 20)" in text
     assert f"Superseded by a later evaluation with the same settings (not shown):\n- {runs[0]}: evals/000" in text
+
+
+def test_successes_are_counted_by_the_largest_turn_an_episode_began_a_stage_with(tmp_path):
+    run = _run(tmp_path / "fork0", "fork", 0, 0)
+    _record(run, 0, 2, episodes=4)
+    path = run / "evals" / "000" / "record.json"
+    record = json.loads(path.read_text())
+    record["per_episode"] = [{"success": ok, "start_turn_deg": turns} for ok, turns in (
+        (True, [10.0, -30.0]), (True, [5.0, 60.0]), (False, [-20.0, -100.0]), (False, [2.0, 44.9]))]
+    path.write_text(json.dumps(record))
+    found = load_runs([run])
+    rows = summary_rows(found.entries)
+    assert rows[0]["turns"] == {"0-45": [1, 2], "45-90": [1, 1], "90-180": [0, 1]}
+    assert "| fork | random | - | - | 1000 x 4 | 1/2 | 1/1 | 0/1 |" in render(found)
