@@ -107,7 +107,8 @@ class RandomCollector:
         cfg = self.cfg
         bottleneck = self.bottleneck(stage)
         low, high = np.asarray(self.robot.cfg.workspace_low), np.asarray(self.robot.cfg.workspace_high)
-        if rng.random() < cfg.near_fraction:
+        far = rng.random() >= cfg.near_fraction
+        if not far:
             xy_range, z_top, yaw_range = np.full(2, cfg.near_xy), bottleneck[2] + cfg.near_z, self.near_yaw_deg
             z_bottom = bottleneck[2] - cfg.near_z_below
         else:
@@ -115,7 +116,11 @@ class RandomCollector:
             z_bottom = bottleneck[2]
         xy = bottleneck[:2] + rng.uniform(-1, 1, 2) * xy_range
         z = rng.uniform(z_bottom, max(bottleneck[2], z_top))
-        yaw = bottleneck[3] + rng.uniform(-0.5, 0.5) * math.radians(yaw_range)
+        if far and cfg.yaw_distribution == "triangular":
+            spread = rng.uniform(-0.25, 0.25) + rng.uniform(-0.25, 0.25)
+        else:
+            spread = rng.uniform(-0.5, 0.5)
+        yaw = bottleneck[3] + spread * math.radians(yaw_range)
         pose = np.array([*xy, z, wrap_angle(yaw)])
         pose[:3] = np.clip(pose[:3], low, high)
         return pose

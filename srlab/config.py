@@ -206,6 +206,11 @@ class CollectorConfig:
     xy_range: List[float] = field(default_factory=lambda: [0.25, 0.18])
     z_max: float = 0.20
     yaw_range_deg: float = 150.0
+    # How far starts' yaw offsets spread over +-yaw_range_deg / 2. uniform: evenly.
+    # triangular: as the yaw between two objects that are each turned evenly by up to a
+    # quarter of the range (the sum of two such draws): most starts turned little, some as far
+    # as the test placements can turn one object from another.
+    yaw_distribution: str = "uniform"
     # A share of the returns starts close to the bottleneck, where precision is decided: the
     # far returns alone all reach it along a few converging lines.
     near_fraction: float = 0.4
@@ -245,6 +250,8 @@ class CollectorConfig:
                  "collector.xy_range", "needs two non-negative half extents (m)")
         _require(0 < self.z_max <= 0.35, "collector.z_max", "must be in (0, 0.35] m")
         _require(0 <= self.yaw_range_deg <= 360, "collector.yaw_range_deg", "must be in [0, 360]")
+        _require(self.yaw_distribution in ("uniform", "triangular"), "collector.yaw_distribution",
+                 f"must be uniform or triangular, not {self.yaw_distribution!r}")
         _require(self.max_steps_per_trajectory > 0, "collector.max_steps_per_trajectory",
                  "must be > 0")
         _require(self.stop_position > 0, "collector.stop_position", "must be > 0")

@@ -33,6 +33,7 @@ def test_every_option_composes_and_instantiates(group, option):
     ("robot.control_hz=7", "robot.control_hz"),
     ("phase=train_everything", "phase"),
     ("task.keypoints=2", "task.keypoints"),
+    ("collector.yaw_distribution=normal", "collector.yaw_distribution"),
 ])
 def test_bad_values_fail_at_compose_time_naming_the_key(override, key):
     with pytest.raises(ConfigError, match=rf"^{key}:"):

@@ -158,6 +158,21 @@ def test_near_starts_turn_as_far_as_the_task_asks(world, overrides, half_range_d
     assert half_range_deg * 0.85 < np.percentile(turn, 95) <= half_range_deg
 
 
+@pytest.mark.parametrize("distribution, share_inside_half", [("uniform", 0.5), ("triangular", 0.75)])
+def test_far_starts_turn_as_the_yaw_distribution_says(world, distribution, share_inside_half):
+    cfg, task, robot = world("task=cup", "collector=random", "collector.near_fraction=0",
+                             "collector.yaw_range_deg=240",
+                             f"collector.yaw_distribution={distribution}")
+    demo = ScriptedOperator(task, robot).demonstrate(task.sample_placement(demo_rng(0)), 0)
+    collector = RandomCollector(cfg.collector, cfg.labels, task, robot, demo, None, 1, 0)
+    bottleneck = demo.bottleneck_poses[0]
+    turn = np.degrees(np.abs(wrap_angle(
+        np.array([collector.sample_start(0, k)[3] for k in range(2000)]) - bottleneck[3])))
+    assert turn.max() <= 120 and np.percentile(turn, 99) > 100
+    # a quarter of the range either way: half of the uniform starts, 3/4 of the triangular
+    assert abs(np.mean(turn < 60) - share_inside_half) < 0.04
+
+
 def test_the_first_returns_of_a_stage_start_where_the_last_interaction_left_the_gripper(world, tmp_path):
     cfg, task, robot = world("task=cup", "collector=random", "collector.interaction_end_starts=2")
     demo = ScriptedOperator(task, robot).demonstrate(task.sample_placement(demo_rng(0)), 0)
