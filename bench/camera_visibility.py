@@ -9,11 +9,12 @@ Prints, per task: the share of test configurations in which every object shows a
 pixels from the start pose, per stage the median number of the reference object's pixels
 at its bottleneck, out of 64 x 64, how many pixels change there when the reference object
 alone is turned by 180 degrees (a dozen: the camera cannot tell which way round it stands,
-and a reach that arrives turned by about 180 degrees cannot see its error), and per handover the configurations in which the next
-stage's reference object shows fewer than ``FEW`` pixels. What the camera cannot see, no
-network can reach: a target hidden behind the held object (a dozen pixels) cannot be aligned
-to a millimetre, and a next object out of view at the handover must be found some other way
-(push's pusher, lifted only 8 cm, lost block 2 in 6 of 20 scenes).
+and a reach that arrives turned by about 180 degrees cannot see its error), and per handover
+the configurations in which the next stage's reference object shows fewer than ``FEW``
+pixels. What the camera cannot see, no network can reach: a target hidden behind the held
+object (a dozen pixels) cannot be aligned to a millimetre, and a next object out of view at
+the handover must be found some other way (push's pusher, lifted only 8 cm, lost block 2 in
+6 of 20 scenes).
 """
 
 from __future__ import annotations

@@ -7,9 +7,9 @@ TABLE1 = {
                "pan": 73, "hammer": 73},
 }
 # Table 1's stack has all 4 stages; the stages experiment (Active Self-Replay, its own test
-# set of 10 configurations) stops it after 1 (grasp A) or 2 (A on the pad). The paper gives no
-# Random number for it.
-STACK_STAGES = {"active": {1: 100, 2: 90, 4: 80}}
+# set of 10 configurations) stops it after 1 (grasp A) or 2 (A on the pad); its 4-stage 80 is
+# not used, Table 1's number stands for the full task. The paper gives no Random number for it.
+STACK_STAGES = {"active": {1: 100, 2: 90}}
 STACK_STAGES_DEFAULT = 4
 
 

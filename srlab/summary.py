@@ -94,8 +94,9 @@ def _first_failures(record: dict) -> dict | None:
     return None  # (an evaluation from before failures were attributed)
 
 
-# The largest yaw (deg) any stage of an episode had to turn through where its reach began.
-TURN_BINS = ((0, 45), (45, 90), (90, 181))
+# The largest yaw (deg) any stage of an episode had to turn through where its reach began:
+# (label, from, below).
+TURN_BINS = (("0-45", 0, 45), ("45-90", 45, 90), ("90-180", 90, 181))
 
 
 def _turns(record: dict) -> dict | None:
@@ -104,11 +105,10 @@ def _turns(record: dict) -> dict | None:
     episodes = record.get("per_episode") or []
     if not episodes or not all("start_turn_deg" in e for e in episodes):
         return None
-    out = {f"{lo}-{min(hi, 180)}": [0, 0] for lo, hi in TURN_BINS}
+    out = {label: [0, 0] for label, _, _ in TURN_BINS}
     for e in episodes:
         turn = max(abs(t) for t in e["start_turn_deg"])
-        lo, hi = next(b for b in TURN_BINS if b[0] <= turn < b[1])
-        cell = out[f"{lo}-{min(hi, 180)}"]
+        cell = out[next(label for label, lo, hi in TURN_BINS if lo <= turn < hi)]
         cell[0] += bool(e["success"])
         cell[1] += 1
     return out
@@ -249,7 +249,7 @@ def turns_markdown(rows: list[dict]) -> str:
     """Per row: successes of episodes by the largest yaw a stage had to turn through where its
     reach began (from the true poses; the collector's far starts turn by up to half of
     ``collector.yaw_range_deg`` either way)."""
-    bins = [f"{lo}-{min(hi, 180)}" for lo, hi in TURN_BINS]
+    bins = [label for label, _, _ in TURN_BINS]
     lines = ["| task | method | overrides | evaluation | test set | "
              + " | ".join(f"turn {b} deg" for b in bins) + " |",
              "|---|---|---|---|---|" + "---:|" * len(bins)]
