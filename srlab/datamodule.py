@@ -125,15 +125,19 @@ def jitter_colours(image: np.ndarray, amount: float, rng: np.random.Generator) -
 def paste_distractors(image: np.ndarray, segments: np.ndarray, rng: np.random.Generator,
                       most: int = 4) -> np.ndarray:
     """Paint 1 to ``most`` flat shapes (ellipses and rectangles, 3 to 14 pixels across, of any
-    colour) onto table pixels only, never over an object or the gripper: objects that no task
-    has, as test-time distractors are.
+    colour) onto table pixels only, never over an object or the gripper nor the table pixels
+    beside them (in an anti-aliased image those hold the object's blended edge, where its
+    sub-pixel position is read): objects that no task has, as test-time distractors are.
 
     image (H, W, 3) uint8; segments (H, W) uint8 (:func:`srlab.dataset.pack_segments`)."""
     table = segment_classes(segments) == 0
+    h, w = table.shape
+    taken = np.pad(~table, 1)
+    # An object's edge blends into the 8 table pixels around each of its own.
+    table = ~np.any([taken[dy:dy + h, dx:dx + w] for dy in range(3) for dx in range(3)], axis=0)
     if not table.any():
         return image
     out = image.copy()
-    h, w = table.shape
     yy, xx = np.mgrid[0:h, 0:w]
     free = np.flatnonzero(table)
     for _ in range(int(rng.integers(1, most + 1))):

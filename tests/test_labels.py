@@ -84,7 +84,12 @@ def test_pasted_distractors_cover_only_the_table():
     segments[20:44, 20:44] = 2
     outs = [paste_distractors(image, segments, rng) for _ in range(30)]
     for out in outs:
+        # The object and the ring of table pixels around it, its blended edge when anti-aliased.
         np.testing.assert_array_equal(out[20:44, 20:44], 50)
+        np.testing.assert_array_equal(out[19:45, 19], 100)
+        np.testing.assert_array_equal(out[19, 19:45], 100)
+        np.testing.assert_array_equal(out[19:45, 44], 100)
+        np.testing.assert_array_equal(out[44, 19:45], 100)
     changed = [(out != image).any(-1) for out in outs]
     assert all(c.any() for c in changed)  # at least one shape, every time
     # 1 to 4 shapes of at most 14 x 14 pixels: never most of the table.
