@@ -21,15 +21,15 @@ from pathlib import Path
 import srlab  # noqa: F401  (chooses the EGL backend before mujoco loads)
 import torch
 
-from srlab.build import make_robot, make_task
-from srlab.collect import RandomCollector
+from srlab.collectors.collect import RandomCollector
 from srlab.config import compose_config, validate
-from srlab.controller import SelfReplayController
-from srlab.dataset import TrajectoryStore
-from srlab.labels import velocity_limits
-from srlab.operator import ScriptedOperator
+from srlab.data.dataset import TrajectoryStore
+from srlab.demonstration.operator import ScriptedOperator
+from srlab.evaluation.controller import SelfReplayController
+from srlab.learning.labels import velocity_limits
+from srlab.learning.train import build_module
 from srlab.seeding import demo_rng, eval_rng
-from srlab.train import build_module
+from srlab.sim.build import make_robot, make_task
 
 from sim_fps import bare_fps
 

@@ -16,8 +16,8 @@ import srlab  # noqa: F401  (chooses the EGL backend before mujoco loads)
 import mujoco
 import numpy as np
 
-from srlab.build import make_robot, make_task
 from srlab.config import compose_config, group_options, validate
+from srlab.sim.build import make_robot, make_task
 
 
 def bare_fps(robot, frames: int) -> float:

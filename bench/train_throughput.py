@@ -20,7 +20,7 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, TensorDataset, default_collate
 
-from srlab.learner import SelfReplayModule
+from srlab.learning.learner import SelfReplayModule
 
 KEYS = ("image", "stage", "action", "reached", "relative_pose")
 

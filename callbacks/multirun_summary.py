@@ -1,7 +1,7 @@
 """Hydra callback: at the end of a multirun, one summary table across its jobs.
 
 Configured in ``conf/config.yaml`` under ``hydra.callbacks``. Writes ``summary.md`` and
-``summary.csv`` into the sweep directory (see :mod:`srlab.summary` for the grouping) and prints
+``summary.csv`` into the sweep directory (see :mod:`srlab.evaluation.summary` for the grouping) and prints
 the table. A job that failed left its one-line error in ``<job>/error.json``: the summary
 names it with that error, so one failed job hides neither the others' numbers nor itself, and
 ``python -m srlab`` then exits with status 1 (:func:`failed_jobs`).
@@ -27,7 +27,7 @@ def failed_jobs() -> list[str]:
 
 class MultirunSummary(Callback):
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
-        from srlab.summary import write_summary
+        from srlab.evaluation.summary import write_summary
 
         sweep_dir = Path(config.hydra.sweep.dir)
         jobs = sorted((p for p in sweep_dir.iterdir() if p.is_dir() and p.name.isdigit()),

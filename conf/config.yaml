@@ -34,7 +34,7 @@ eval:
   # Test configurations are drawn from this seed, in a stream disjoint from the demo's.
   seed: 1000
   videos: 2
-  # Test-time perturbations that training never sees (srlab/perturb.py).
+  # Test-time perturbations that training never sees (srlab/sim/perturb.py).
   # Extra objects of shapes and colours no task uses, placed around the task's objects.
   distractors: 0
   lighting:
@@ -74,7 +74,7 @@ hydra:
       console:
         formatter: console
     # Libraries' start-up lines that tell the user nothing (PyOpenGL's missing accelerate
-    # module, matplotlib's font cache); their warnings still show. Lightning's: srlab/train.py.
+    # module, matplotlib's font cache); their warnings still show. Lightning's: srlab/learning/train.py.
     loggers:
       OpenGL:
         level: WARNING

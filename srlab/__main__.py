@@ -34,12 +34,12 @@ MULTIRUN_FLAGS = ("-m", "--multirun")
 # Failures that are the user's input or a file on disk, reported as one line.
 def _user_errors() -> tuple[type[BaseException], ...]:
     from srlab.app import MissingInput
-    from srlab.dataset import DatasetError
-    from srlab.demo import DemoFileError
-    from srlab.operator import DemoFailed
-    from srlab.results import RecordError
-    from srlab.task import PlacementError
-    from srlab.train import CheckpointError
+    from srlab.data.dataset import DatasetError
+    from srlab.demonstration.demo import DemoFileError
+    from srlab.demonstration.operator import DemoFailed
+    from srlab.evaluation.results import RecordError
+    from srlab.sim.task import PlacementError
+    from srlab.learning.train import CheckpointError
 
     return (ConfigError, DatasetError, DemoFileError, DemoFailed, MissingInput, PlacementError,
             RecordError, CheckpointError, OSError)
@@ -92,7 +92,7 @@ def expand_run(argv: list[str]) -> list[str]:
     given = [a for a in argv if a.startswith(RUN_KEYS)]
     if not given:
         return argv
-    from srlab.results import RESULTS_FILE, RecordError, read_json
+    from srlab.evaluation.results import RESULTS_FILE, RecordError, read_json
 
     run_dir = Path(given[-1].split("=", 1)[1])
     path = run_dir / RESULTS_FILE
@@ -175,7 +175,7 @@ def _clean_up_rejected(run_dir: Path, fresh: bool, hydra_cfg) -> None:
 
 
 def _record_job_failure(run_dir: Path, hydra_cfg, message: str, detail: str | None) -> None:
-    from srlab.results import ERROR_FILE
+    from srlab.evaluation.results import ERROR_FILE
 
     overrides = list(hydra_cfg.overrides.task)
     (run_dir / ERROR_FILE).write_text(json.dumps(

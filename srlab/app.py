@@ -27,24 +27,24 @@ from omegaconf import OmegaConf
 from tqdm.auto import tqdm
 from tqdm.contrib.logging import logging_redirect_tqdm
 
-from srlab.attribution import OracleParts, failure_counts
-from srlab.build import make_robot, make_task
 from srlab.config import Config, NetworkConfig, compose_config, validate
-from srlab.controller import SelfReplayController
-from srlab.dataset import TrajectoryStore
-from srlab.demo import Demo
-from srlab.evaluate import evaluate
-from srlab.labels import velocity_limits
-from srlab.operator import DemoFailed, ScriptedOperator
-from srlab.oracle import run_oracle
-from srlab.paper import paper_success
-from srlab.perturb import Perturbations
-from srlab.results import (
+from srlab.data.dataset import TrajectoryStore
+from srlab.demonstration.demo import Demo
+from srlab.demonstration.operator import DemoFailed, ScriptedOperator
+from srlab.demonstration.oracle import run_oracle
+from srlab.evaluation.attribution import OracleParts, failure_counts
+from srlab.evaluation.controller import SelfReplayController
+from srlab.evaluation.evaluate import evaluate
+from srlab.evaluation.paper import paper_success
+from srlab.evaluation.results import (
     PendingEvaluation, RecordError, disturbance_summary, now, read_results, summarize,
     write_results,
 )
+from srlab.learning.labels import velocity_limits
+from srlab.learning.train import POLICY_FILE, check_checkpoint, load_policy, make_logger, train
 from srlab.seeding import demo_rng, seed_everything
-from srlab.train import POLICY_FILE, check_checkpoint, load_policy, make_logger, train
+from srlab.sim.build import make_robot, make_task
+from srlab.sim.perturb import Perturbations
 
 log = logging.getLogger("srlab")
 DEMO_FILE = "demo.npz"
@@ -102,6 +102,22 @@ def _flat(value, prefix: str = "") -> dict:
     return {prefix[:-1]: value}
 
 
+# Classes whose modules moved into srlab's subpackages (after 6f62f1f): a run made before names
+# them by their old paths, which mean the same classes.
+MOVED_TARGETS = {
+    "srlab.robot.MujocoGripper": "srlab.sim.robot.MujocoGripper",
+    "srlab.collect.RandomCollector": "srlab.collectors.collect.RandomCollector",
+    "srlab.active.ActiveCollector": "srlab.collectors.active.ActiveCollector",
+    "srlab.learner.SelfReplayModule": "srlab.learning.learner.SelfReplayModule",
+}
+
+
+def _recorded(record: dict) -> dict:
+    """A results record's config, flat, with moved classes under their present paths."""
+    old = _flat(record.get("config") or {})
+    return {k: MOVED_TARGETS.get(v, v) if k.endswith("_target_") else v for k, v in old.items()}
+
+
 def _under(key: str, prefixes) -> bool:
     """``key`` is one of ``prefixes`` or inside one of them (``eval`` holds ``eval.seed``)."""
     return any(key == k or key.startswith(k + ".") for k in prefixes)
@@ -124,7 +140,7 @@ def check_fits_run(cfg: Config, record: dict, run_dir: Path) -> None:
     if record.get("method") == "oracle" and cfg.phase != "oracle":
         raise RecordError(f"phase={cfg.phase}: {run_dir} holds an oracle check, not a "
                           "Self-Replay run; use a new hydra.run.dir")
-    old = _flat(record.get("config") or {})
+    old = _recorded(record)
     new = _flat(config_dict(cfg))
     for group in ("task", "robot", "collector", "network", "head", "budget"):
         key = f"{group}.name"
@@ -171,7 +187,7 @@ def data_source(cfg: Config, record: dict, run_dir: Path) -> tuple[Path, dict] |
     if "collection" not in lent or not (source / DEMO_FILE).is_file():
         raise MissingInput(f"data_from={source}: no finished collection there (results.json "
                            "with a collection, and demo.npz)")
-    old, new = _flat(lent.get("config") or {}), _flat(config_dict(cfg))
+    old, new = _recorded(lent), _flat(config_dict(cfg))
     # (a group's name first: "collector=random" says more than the first key it changes)
     for key, value in sorted(new.items(), key=lambda item: not item[0].endswith(".name")):
         if _under(key, DATA_KEYS) and key not in NOT_DATA_KEYS and key in old \
@@ -292,7 +308,7 @@ def eval_settings(cfg: Config, record: dict) -> dict:
     e = cfg.eval
     perturbations = {"distractors": e.distractors, "lighting_moved": e.lighting.moved,
                      "disturbance": e.disturbance}
-    old = _flat(record.get("config") or {})
+    old = _recorded(record)
     # (a key the run's record lacks was added since: the run had its default)
     defaults = {f"network.{f.name}": f.default for f in dataclasses.fields(NetworkConfig)}
     controller = {key: value for key, value in _flat(config_dict(cfg)).items()

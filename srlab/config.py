@@ -76,7 +76,7 @@ class TaskConfig:
     keypoints: int = 16
     max_episode_steps: int = 600
     # "Bottleneck reached" (the label of r_j): within this distance and yaw of the bottleneck.
-    # Set per task inside what its interaction tolerates (python -m srlab.tolerance).
+    # Set per task inside what its interaction tolerates (python -m srlab.tools.tolerance).
     reached_position: float = 0.005  # m
     reached_yaw_deg: float = 10.0
     # Full range of yaw offsets (deg) of the collector's near starts (collector.near_yaw_deg,
@@ -274,7 +274,7 @@ class CollectorConfig:
 
 @dataclass
 class ActiveCollectorConfig(CollectorConfig):
-    """Active Self-Replay (srlab/active.py): ``random_cycles`` random returns per stage, then
+    """Active Self-Replay (srlab/collectors/active.py): ``random_cycles`` random returns per stage, then
     rounds of (train ``epochs_per_round`` epochs, warm-started; a cross-entropy search of
     ``iterations`` x ``population`` physically visited start poses refitted to the
     ``elites`` worst, each candidate starting a recorded return, or with ``visits=tour``
@@ -328,7 +328,7 @@ class NetworkConfig:
     name: str = MISSING
     shared_encoder: bool = False
     lr: float = 1e-3
-    # constant (the paper's Adam) | cosine: decays to 1% of lr over the fit (srlab/learner.py)
+    # constant (the paper's Adam) | cosine: decays to 1% of lr over the fit (srlab/learning/learner.py)
     lr_schedule: str = "constant"
     weight_decay: float = 0.0
     recon_weight: float = 1.0
@@ -354,11 +354,11 @@ class NetworkConfig:
     # 1: at once, the paper).
     stage_back_steps: int = 100
     # Share of training frames in which the objects a stage is not about are erased and
-    # pasted elsewhere (srlab.datamodule.shuffle_others; masks from the simulator's
+    # pasted elsewhere (srlab.learning.datamodule.shuffle_others; masks from the simulator's
     # segmentation). 0 trains on the frames exactly as the paper does.
     shuffle_others: float = 0.8
     # Every training frame's brightness, colour balance and a brightness ramp changed by up to
-    # this fraction (srlab.datamodule.jitter_colours): for a moved light. 0: off (the paper).
+    # this fraction (srlab.learning.datamodule.jitter_colours): for a moved light. 0: off (the paper).
     colour_jitter: float = 0.0
     # Share of training frames given 1 to 4 flat shapes of any colour on the table (pixels
     # from the simulator's segmentation): for distractors. 0: off (the paper). 0.5 since
@@ -366,7 +366,7 @@ class NetworkConfig:
     # 4 distractors, 3 fewer clean.
     distractors: float = 0.5
     # Share of the stage net's training frames in which each group of objects that touch or
-    # overlap is moved on its own (srlab.datamodule.shuffle_groups): the one scene's
+    # overlap is moved on its own (srlab.learning.datamodule.shuffle_groups): the one scene's
     # arrangement of the groups then tells no stage. 0: off (the paper).
     stage_shuffle: float = 0.0
 
@@ -397,7 +397,7 @@ class NetworkConfig:
 class HeadConfig:
     """What the reaching nets output (``kind``): ``velocity`` (the paper: an action, plus a
     reached classifier) or ``pose`` (the relative bottleneck pose; action and reached test
-    derived from it, see srlab/learner.py). The pose is regressed through ``pose_transform``:
+    derived from it, see srlab/learning/learner.py). The pose is regressed through ``pose_transform``:
     ``linear`` (divided by ``pose_scale``, m, m, m, rad) or ``log`` (sign(x) log(1 + |x| /
     pose_scale): about linear within ``pose_scale`` of the bottleneck and logarithmic beyond,
     so a millimetre there weighs as much as centimetres far away)."""
@@ -477,7 +477,7 @@ class LightingConfig:
 @dataclass
 class EvalConfig:
     """Test-time settings: how many configurations, drawn from which seed, and perturbations
-    that training never sees (srlab/perturb.py): distractor objects, moved lighting, and a
+    that training never sees (srlab/sim/perturb.py): distractor objects, moved lighting, and a
     disturbance that undoes one completed stage per episode."""
 
     episodes: int = 20
@@ -487,7 +487,7 @@ class EvalConfig:
     lighting: LightingConfig = field(default_factory=LightingConfig)
     disturbance: bool = False
     # Diagnosis only: learned parts of the test-time controller replaced by the simulator's
-    # truth, any of stage, reach, reached (srlab/attribution.py).
+    # truth, any of stage, reach, reached (srlab/evaluation/attribution.py).
     oracle: List[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:

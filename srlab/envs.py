@@ -18,8 +18,8 @@ import numpy as np
 from gymnasium import spaces
 from omegaconf import OmegaConf
 
-from srlab.build import make_robot, make_task
 from srlab.config import CONF_DIR, TaskConfig, compose_config, group_options, validate
+from srlab.sim.build import make_robot, make_task
 
 
 class SelfReplayEnv(gym.Env):

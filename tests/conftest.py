@@ -5,8 +5,8 @@ import sys
 
 import pytest
 
-from srlab.build import make_robot, make_task
 from srlab.config import compose_config, validate
+from srlab.sim.build import make_robot, make_task
 
 
 def typed_config(*overrides: str):

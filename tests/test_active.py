@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 import torch
 
-from srlab.active import ActiveCollector, CrossEntropySearch, maximise, nearest_first
-from srlab.collect import RandomCollector
-from srlab.dataset import TrajectoryStore
-from srlab.geometry import wrap_angle
-from srlab.npzio import read_npz
-from srlab.operator import ScriptedOperator
+from srlab.collectors.active import ActiveCollector, CrossEntropySearch, maximise, nearest_first
+from srlab.collectors.collect import RandomCollector
+from srlab.data.dataset import TrajectoryStore
+from srlab.data.npzio import read_npz
+from srlab.demonstration.operator import ScriptedOperator
+from srlab.learning.train import load_policy
 from srlab.seeding import demo_rng
-from srlab.train import load_policy
+from srlab.sim.geometry import wrap_angle
 
 from conftest import run_srlab, typed_config
 

@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 
 from srlab.app import make_controller
-from srlab.attribution import OracleParts, first_failure
-from srlab.evaluate import evaluate
-from srlab.geometry import wrap_angle
-from srlab.labels import reach_velocity, relative_bottleneck, velocity_limits
-from srlab.operator import ScriptedOperator
-from srlab.oracle import run_oracle
+from srlab.demonstration.operator import ScriptedOperator
+from srlab.demonstration.oracle import run_oracle
+from srlab.evaluation.attribution import OracleParts, first_failure
+from srlab.evaluation.evaluate import evaluate
+from srlab.learning.labels import reach_velocity, relative_bottleneck, velocity_limits
 from srlab.seeding import demo_rng, eval_rng
+from srlab.sim.geometry import wrap_angle
 
 from conftest import SMOKE_RUN, copy_run, run_srlab
 
@@ -87,7 +87,7 @@ def test_oracle_parts_on_the_command_line_are_recorded_and_not_the_main_evaluati
     assert [e["success"] for e in replaced["per_episode"]] == \
         [e["success"] for e in check["per_episode"]] == [True] * 3
     assert (run_dir / "results.json").read_bytes() == before
-    summary = run_srlab(str(run_dir), module="srlab.summary")
+    summary = run_srlab(str(run_dir), module="srlab.evaluation.summary")
     assert "| oracle=stage+reach+reached | 1000 x 3 |" in summary.stdout
     assert "First failures" in summary.stdout
     bad = run_srlab("phase=eval", *SMOKE_RUN, "eval.oracle=[stages]", f"hydra.run.dir={run_dir}")

@@ -2,8 +2,8 @@
 
 import pytest
 
-from srlab.build import make_robot, make_task
 from srlab.config import CONF_DIR, ConfigError, compose_config, group_options, validate
+from srlab.sim.build import make_robot, make_task
 
 from conftest import run_srlab
 

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from srlab.config import group_options
-from srlab.demo import Demo, DemoFileError, file_sha256
-from srlab.operator import ScriptedOperator
+from srlab.demonstration.demo import Demo, DemoFileError, file_sha256
+from srlab.demonstration.operator import ScriptedOperator
 from srlab.seeding import demo_rng, eval_rng
 
 

@@ -12,9 +12,9 @@ from gymnasium.utils.env_checker import check_env
 
 import srlab.envs
 from srlab.config import group_options
-from srlab.geometry import world_to_gripper, wrap_angle
-from srlab.operator import ScriptedOperator
+from srlab.demonstration.operator import ScriptedOperator
 from srlab.seeding import demo_rng
+from srlab.sim.geometry import world_to_gripper, wrap_angle
 
 from conftest import typed_config
 

@@ -7,18 +7,18 @@ these tests are about, and with it stages really complete.
 
 import numpy as np
 
-from srlab.controller import Decision
-from srlab.evaluate import evaluate
-from srlab.geometry import world_to_gripper, wrap_angle
-from srlab.operator import ScriptedOperator
-from srlab.robot import PhysicsError
+from srlab.demonstration.operator import ScriptedOperator
+from srlab.evaluation.controller import Decision
+from srlab.evaluation.evaluate import evaluate
 from srlab.seeding import demo_rng
+from srlab.sim.geometry import world_to_gripper, wrap_angle
+from srlab.sim.robot import PhysicsError
 
 MAX_STEPS = 400
 
 
 class TrueBottleneckController:
-    """The controller interface of :class:`srlab.controller.SelfReplayController`, from the
+    """The controller interface of :class:`srlab.evaluation.controller.SelfReplayController`, from the
     simulator's truth: the stage is what the scene shows done, the reaching command is the
     straight line at the limits to that stage's true bottleneck (as ``move_to`` drives; taken
     when the stage is first seen, and again after each replay), and the bottleneck is

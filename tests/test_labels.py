@@ -6,12 +6,12 @@ import pytest
 
 from srlab.app import make_controller
 from srlab.config import LabelConfig
-from srlab.controller import SelfReplayController
-from srlab.datamodule import (Augmentation, FrameDataset, SelfReplayDataModule, jitter_colours,
+from srlab.data.dataset import FIXED_GROUP, DatasetError, Frames, TrajectoryStore, pack_segments
+from srlab.evaluation.controller import SelfReplayController
+from srlab.learning.datamodule import (Augmentation, FrameDataset, SelfReplayDataModule, jitter_colours,
                               shuffle_groups,
                               paste_distractors, shuffle_others)
-from srlab.dataset import FIXED_GROUP, DatasetError, Frames, TrajectoryStore, pack_segments
-from srlab.labels import reach_action, reach_velocity, reached, relative_bottleneck
+from srlab.learning.labels import reach_action, reach_velocity, reached, relative_bottleneck
 
 from conftest import typed_config
 

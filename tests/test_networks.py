@@ -8,8 +8,8 @@ import pytest
 import torch
 from torch.utils.data import DataLoader, Dataset
 
-from srlab.learner import SelfReplayModule, reach_net, reached_net
-from srlab.networks import DSAE, MLPHead, SpatialSoftArgmax
+from srlab.learning.learner import SelfReplayModule, reach_net, reached_net
+from srlab.learning.networks import DSAE, MLPHead, SpatialSoftArgmax
 
 # Lightning's advice to add DataLoader workers does not apply to in-memory tensors on 2 cores.
 pytestmark = pytest.mark.filterwarnings("ignore:.*does not have many workers:UserWarning")
@@ -256,7 +256,7 @@ def test_keypoint_figure():
 
 
 def test_log_pose_transform_round_trips_and_weighs_millimetres_near_the_bottleneck():
-    from srlab.learner import SelfReplayModule
+    from srlab.learning.learner import SelfReplayModule
 
     module = SelfReplayModule(num_stages=1, keypoints=4, head="pose", pose_transform="log",
                               pose_scale=(0.005, 0.005, 0.005, 0.05))

@@ -3,9 +3,9 @@
 import pytest
 
 from srlab.config import group_options
-from srlab.oracle import run_oracle
-from srlab.operator import ScriptedOperator
-from srlab.results import summarize
+from srlab.demonstration.operator import ScriptedOperator
+from srlab.demonstration.oracle import run_oracle
+from srlab.evaluation.results import summarize
 from srlab.seeding import demo_rng
 
 

@@ -5,15 +5,15 @@ import json
 import numpy as np
 import pytest
 
-from srlab.build import make_robot
 from srlab.config import group_options
-from srlab.evaluate import evaluate
-from srlab.results import disturbance_summary
-from srlab.geometry import compose
-from srlab.operator import ScriptedOperator
-from srlab.perturb import (DISTRACTOR_COLOURS, DISTRACTOR_PREFIX, DISTRACTOR_SHAPES,
-                           Disturbance, Perturbations)
+from srlab.demonstration.operator import ScriptedOperator
+from srlab.evaluation.evaluate import evaluate
+from srlab.evaluation.results import disturbance_summary
 from srlab.seeding import demo_rng, eval_rng, generator
+from srlab.sim.build import make_robot
+from srlab.sim.geometry import compose
+from srlab.sim.perturb import (DISTRACTOR_COLOURS, DISTRACTOR_PREFIX, DISTRACTOR_SHAPES,
+                           Disturbance, Perturbations)
 
 from conftest import run_srlab, typed_config
 from test_evaluation import TrueBottleneckController, scripted_demo

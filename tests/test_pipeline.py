@@ -10,12 +10,12 @@ import time
 import numpy as np
 import pytest
 
-from srlab.collect import RandomCollector
-from srlab.dataset import TrajectoryStore
-from srlab.geometry import relative, wrap_angle
-from srlab.npzio import read_npz
-from srlab.operator import ScriptedOperator
+from srlab.collectors.collect import RandomCollector
+from srlab.data.dataset import TrajectoryStore
+from srlab.data.npzio import read_npz
+from srlab.demonstration.operator import ScriptedOperator
 from srlab.seeding import demo_rng
+from srlab.sim.geometry import relative, wrap_angle
 
 from conftest import run_srlab
 

@@ -32,7 +32,7 @@ def test_a_command_for_another_task_is_refused_and_leaves_the_run_untouched(fini
     result = run_srlab("phase=eval", "task=insert", *SMOKE_RUN, f"hydra.run.dir={run_dir}")
     _one_line_error(result, "task=insert", "a run of task=cup")
     assert _bytes(run_dir) == before and sorted(os.listdir(run_dir / "evals")) == evals
-    summary = run_srlab(str(run_dir), module="srlab.summary")
+    summary = run_srlab(str(run_dir), module="srlab.evaluation.summary")
     assert summary.returncode == 0 and "| cup | active |" in summary.stdout
     assert "insert" not in summary.stdout
 
@@ -77,7 +77,7 @@ def test_a_second_evaluation_is_a_record_of_its_own_and_keeps_the_first(finished
     assert second["run"]["task"] == "cup" and second["run"]["collector"] == "active"
     assert list((run_dir / "evals" / "001" / "videos").glob("*.gif"))
     # The summary shows both, says which record each number comes from.
-    summary = run_srlab(str(run_dir), module="srlab.summary")
+    summary = run_srlab(str(run_dir), module="srlab.evaluation.summary")
     assert summary.returncode == 0, summary.stderr
     assert "| - | 1000 x 2 |" in summary.stdout and "| distractors=2 | 1000 x 1 |" in summary.stdout
     assert "evals/000" in summary.stdout and "evals/001" in summary.stdout
@@ -182,12 +182,12 @@ def test_summary_over_a_mix_of_runs_and_other_directories_names_what_it_skipped(
     demo_only = tmp_path / "demo_only"
     assert run_srlab("phase=demo", "logger=none", f"hydra.run.dir={demo_only}").returncode == 0
     result = run_srlab(str(finished_run), str(tmp_path / "empty"), str(demo_only),
-                       module="srlab.summary")
+                       module="srlab.evaluation.summary")
     assert result.returncode == 0, result.stderr
     assert "| cup | active |" in result.stdout
     assert f"{tmp_path / 'empty'}: no results.json" in result.stdout
     assert f"{demo_only}: not evaluated yet (has: demo)" in result.stdout
-    nothing = run_srlab(str(tmp_path / "empty"), module="srlab.summary")
+    nothing = run_srlab(str(tmp_path / "empty"), module="srlab.evaluation.summary")
     assert nothing.returncode == 2 and "no evaluated run" in nothing.stderr
 
 

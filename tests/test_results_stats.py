@@ -2,7 +2,7 @@
 
 import pytest
 
-from srlab.results import wilson_interval
+from srlab.evaluation.results import wilson_interval
 
 
 # 95% Wilson score intervals, worked out by hand from

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from srlab.summary import load_runs, markdown, notes, render, summary_rows
+from srlab.evaluation.summary import load_runs, markdown, notes, render, summary_rows
 
 
 def _run(path, task, seed, successes, episodes=20):

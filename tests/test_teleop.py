@@ -7,11 +7,11 @@ import sys
 import numpy as np
 import pytest
 
-from srlab.demo import Demo
-from srlab.geometry import compose, world_to_gripper, wrap_angle
-from srlab.oracle import oracle_episode, run_oracle
+from srlab.demonstration.demo import Demo
+from srlab.demonstration.oracle import oracle_episode, run_oracle
 from srlab.seeding import demo_rng
-from srlab.teleop import Teleop
+from srlab.sim.geometry import compose, world_to_gripper, wrap_angle
+from srlab.tools.teleop import Teleop
 
 
 def _drive_to(teleop, goal, tolerance=0.0015):
@@ -78,7 +78,7 @@ def test_teleop_without_a_display_says_so_in_one_line_and_exits_2(tmp_path):
     pytest.importorskip("matplotlib")
     environ = {k: v for k, v in os.environ.items()
                if k not in ("DISPLAY", "WAYLAND_DISPLAY", "MPLBACKEND")}
-    result = subprocess.run([sys.executable, "-m", "srlab.teleop", "task=cup", "--out",
+    result = subprocess.run([sys.executable, "-m", "srlab.tools.teleop", "task=cup", "--out",
                              str(tmp_path / "demo.npz")], env=environ, cwd=tmp_path,
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 2, (result.stdout, result.stderr)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from srlab.config import group_options
-from srlab.geometry import compose, relative, world_to_gripper, wrap_angle
+from srlab.sim.geometry import compose, relative, world_to_gripper, wrap_angle
 
 TASKS = group_options("task")
 
@@ -141,9 +141,9 @@ def test_turning_the_whole_scene_about_the_vertical_leaves_the_wrist_image_alone
 def test_a_held_object_stays_put_in_the_grasp_through_self_replay_returns(world, task_name):
     """Before the target moved smoothly and the noslip pass held the pads, the fork fell out
     within 17 stage-1 returns and the cup crept 7.5 mm down the pads in 20."""
-    from srlab.collect import RandomCollector
-    from srlab.geometry import relative
-    from srlab.operator import ScriptedOperator
+    from srlab.collectors.collect import RandomCollector
+    from srlab.sim.geometry import relative
+    from srlab.demonstration.operator import ScriptedOperator
     from srlab.seeding import demo_rng
 
     cfg, task, robot = world(f"task={task_name}", "collector=random")
@@ -183,7 +183,7 @@ def test_a_supersampled_wrist_image_is_the_mean_of_the_finer_render(world):
 
 @pytest.mark.parametrize("task_name", TASKS)
 def test_every_object_is_a_group_of_its_own_where_it_was_placed(world, task_name):
-    from srlab.collect import object_groups
+    from srlab.collectors.collect import object_groups
 
     _, task, robot = world(f"task={task_name}")
     for seed in range(3):
@@ -192,7 +192,7 @@ def test_every_object_is_a_group_of_its_own_where_it_was_placed(world, task_name
 
 
 def test_a_block_pushed_into_its_zone_is_one_group_with_it_and_the_held_are_none(world):
-    from srlab.collect import object_groups
+    from srlab.collectors.collect import object_groups
 
     _, task, robot = world("task=push")
     placement = task.sample_placement(np.random.default_rng(0))

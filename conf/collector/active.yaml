@@ -1,4 +1,4 @@
-# Active Self-Replay (srlab/active.py): random returns first, then rounds of training and a
+# Active Self-Replay (srlab/collectors/active.py): random returns first, then rounds of training and a
 # cross-entropy search for the start poses where the networks err most, every candidate
 # visited by the robot and recorded, until no error exceeds error_threshold (delta_err) or
 # the frame budget (by default what collector=random collects) is spent.
@@ -6,7 +6,7 @@ defaults:
   - base_active
   - _self_
 
-_target_: srlab.active.ActiveCollector
+_target_: srlab.collectors.active.ActiveCollector
 name: active
 random_cycles: 75
 population: 8

@@ -3,5 +3,5 @@ defaults:
   - base_collector
   - _self_
 
-_target_: srlab.collect.RandomCollector
+_target_: srlab.collectors.collect.RandomCollector
 name: random

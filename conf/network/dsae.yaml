@@ -4,6 +4,6 @@ defaults:
   - base_network
   - _self_
 
-_target_: srlab.learner.SelfReplayModule
+_target_: srlab.learning.learner.SelfReplayModule
 name: dsae
 shared_encoder: false

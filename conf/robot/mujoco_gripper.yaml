@@ -3,7 +3,7 @@ defaults:
   - base_robot
   - _self_
 
-_target_: srlab.robot.MujocoGripper
+_target_: srlab.sim.robot.MujocoGripper
 control_hz: 20
 physics_timestep: 0.002
 max_linear_speed: 0.10

@@ -6,7 +6,7 @@ defaults:
 _target_: tasks.cut.task.CutTask
 name: cut
 keypoints: 8
-# The blade must come down within ~3 mm and ~2-3 degrees of the slot (python -m srlab.tolerance
+# The blade must come down within ~3 mm and ~2-3 degrees of the slot (python -m srlab.tools.tolerance
 # task=cut): the yaw error acts over the 6 cm from the grasp to the blade's middle.
 reached_position: 0.0015
 reached_yaw_deg: 1.0

@@ -7,6 +7,6 @@ _target_: tasks.fork.task.ForkTask
 name: fork
 keypoints: 8
 # The holder (4 mm clearance across, 5 mm along) tolerates 2 mm and 5 degrees, not 5 mm or 10
-# degrees (python -m srlab.tolerance task=fork).
+# degrees (python -m srlab.tools.tolerance task=fork).
 reached_position: 0.002
 reached_yaw_deg: 3.0

@@ -6,7 +6,7 @@ defaults:
 _target_: tasks.hammer.task.HammerTask
 name: hammer
 keypoints: 8
-# The strike tolerates about 3 mm and 5 degrees (python -m srlab.tolerance task=hammer): the
+# The strike tolerates about 3 mm and 5 degrees (python -m srlab.tools.tolerance task=hammer): the
 # head's face must enter the housing's opening, 4 cm from the grasp.
 reached_position: 0.002
 reached_yaw_deg: 3.0

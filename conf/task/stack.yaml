@@ -9,6 +9,6 @@ name: stack
 stages: 4
 keypoints: 12
 max_episode_steps: 1000
-# Stacking tolerates about 5 mm and 30 degrees (python -m srlab.tolerance task=stack).
+# Stacking tolerates about 5 mm and 30 degrees (python -m srlab.tools.tolerance task=stack).
 reached_position: 0.004
 reached_yaw_deg: 15.0

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from srlab.geometry import tilt_from_quat
-from srlab.task import Grip, Move, PlacedObject, Stage, Task
+from srlab.sim.geometry import tilt_from_quat
+from srlab.sim.task import Grip, Move, PlacedObject, Stage, Task
 
 CUP_HALF_HEIGHT = 0.04
 CUP_RADIUS = 0.025

@@ -12,8 +12,8 @@ import math
 
 import numpy as np
 
-from srlab.geometry import relative, tilt_from_quat, wrap_angle
-from srlab.task import Grip, Move, PlacedObject, Stage, Task
+from srlab.sim.geometry import relative, tilt_from_quat, wrap_angle
+from srlab.sim.task import Grip, Move, PlacedObject, Stage, Task
 
 # Knife frame (origin mid-length, on the table; +x toward the blade tip).
 GRASP_X = -0.023  # handle point above the centre of mass, where the fingers close

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from srlab.geometry import relative, tilt_from_quat
-from srlab.task import Grip, Move, PlacedObject, Stage, Task
+from srlab.sim.geometry import relative, tilt_from_quat
+from srlab.sim.task import Grip, Move, PlacedObject, Stage, Task
 
 FORK_HALF_HEIGHT = 0.008  # the handle's; the body origin is at its mid-height
 GRASP_ABOVE_ORIGIN = 0.005  # TCP height above the fork's origin when it holds the fork

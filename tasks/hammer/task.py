@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import math
 
-from srlab.geometry import tilt_from_quat
-from srlab.task import Move, Grip, PlacedObject, Stage, Task
+from srlab.sim.geometry import tilt_from_quat
+from srlab.sim.task import Move, Grip, PlacedObject, Stage, Task
 
 # Hammer frame (origin on the table under the grasp point; +x toward the head).
 GRASP_Z = 0.03  # TCP height at the grasp: the handle's mid height

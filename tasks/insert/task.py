@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from srlab.geometry import relative, tilt_from_quat
-from srlab.task import Grip, Move, PlacedObject, Stage, Task
+from srlab.sim.geometry import relative, tilt_from_quat
+from srlab.sim.task import Grip, Move, PlacedObject, Stage, Task
 
 PEG_HALF_HEIGHT = 0.04
 # TCP above the peg's centre when it holds it: the pads reach 2 mm below the centre of mass,

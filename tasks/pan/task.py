@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 
-from srlab.geometry import tilt_from_quat
-from srlab.task import Grip, Move, PlacedObject, Stage, Task
+from srlab.sim.geometry import tilt_from_quat
+from srlab.sim.task import Grip, Move, PlacedObject, Stage, Task
 
 PAN_RADIUS = 0.05
 PAN_BASE_HALF = 0.002  # the origin is the base's centre: 2 mm above the table at rest

@@ -11,8 +11,8 @@ import math
 
 import numpy as np
 
-from srlab.geometry import compose, relative, rotate_xy, tilt_from_quat, wrap_angle
-from srlab.task import Grip, Move, PlacedObject, PlacementError, Stage, Task
+from srlab.sim.geometry import compose, relative, rotate_xy, tilt_from_quat, wrap_angle
+from srlab.sim.task import Grip, Move, PlacedObject, PlacementError, Stage, Task
 
 BLOCK_HALF = (0.02, 0.03, 0.015)  # x (push direction), y, z
 ZONE_HALF = (0.032, 0.042)  # 1.2 cm larger than the block on every side

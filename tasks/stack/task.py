@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from srlab.geometry import relative, tilt_from_quat
-from srlab.task import Grip, Move, PlacedObject, Stage, Task
+from srlab.sim.geometry import relative, tilt_from_quat
+from srlab.sim.task import Grip, Move, PlacedObject, Stage, Task
 
 HALF = 0.02  # cube half size
 PAD_HALF, PAD_TOP = 0.045, 0.005

@@ -1,0 +1,283 @@
+"""A Lightning DataModule over the self-collected dataset, with labels derived from poses.
+
+Batches are dicts:
+    image          (B, H, W, 3) uint8 wrist image, augmented for training (:class:`Augmentation`)
+    stage_image    (B, H, W, 3) uint8 the same frame, its other objects not shuffled away: what
+                   the stage classifier sees, since the other objects are what tells stages
+                   apart (colour jitter and pasted distractors it gets as the image does; with
+                   ``stage_shuffle`` its object groups moved apart, :func:`shuffle_groups`)
+    stage          (B,) int64
+    action         (B, 4) float32, the reaching label in [-1, 1] (fractions of the limits)
+    reached        (B,) float32 in {0, 1}
+    relative_pose  (B, 4) float32, the bottleneck in the gripper frame (m, m, m, rad)
+The split into train and validation is by trajectory, never by frame.
+
+Every random draw of a training epoch (the order of the frames, each frame's augmentation) is
+keyed by the seed and the epoch number (:class:`EpochShuffle`), never carried over from the
+epochs before, so a training resumed from a checkpoint at an epoch's end goes on exactly as an
+uninterrupted one would.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import lightning as L
+import numpy as np
+import torch
+from torch.utils.data import DataLoader, Dataset, Sampler
+
+from srlab.config import LabelConfig
+from srlab.data.dataset import (
+    FIXED_GROUP, DatasetError, Frames, TrajectoryStore, segment_classes, segment_groups,
+)
+from srlab.learning.labels import reach_action, reached, relative_bottleneck
+from srlab.seeding import TRAIN, generator
+
+
+def _with_edges(mask: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """``mask`` and the table pixels beside it: in an anti-aliased image (robot.supersample)
+    those hold the object's blended edge, which erasing the mask alone leaves as a ghost."""
+    grown = mask.copy()
+    grown[1:] |= mask[:-1]
+    grown[:-1] |= mask[1:]
+    grown[:, 1:] |= mask[:, :-1]
+    grown[:, :-1] |= mask[:, 1:]
+    return mask | (grown & table)
+
+
+def _paste(out: np.ndarray, image: np.ndarray, mask: np.ndarray, allowed: np.ndarray,
+           rng: np.random.Generator, move: bool = True) -> np.ndarray:
+    """Copy ``image``'s ``mask`` pixels into ``out``, shifted by up to half the image (or in
+    place if not ``move``), where ``allowed``; returns the pixels written."""
+    h, w = mask.shape
+    dy, dx = (rng.integers(-h // 2, h // 2 + 1), rng.integers(-w // 2, w // 2 + 1)) if move \
+        else (0, 0)
+    src_y, dst_y = slice(max(0, -dy), min(h, h - dy)), slice(max(0, dy), min(h, h + dy))
+    src_x, dst_x = slice(max(0, -dx), min(w, w - dx)), slice(max(0, dx), min(w, w + dx))
+    written = np.zeros_like(mask)
+    written[dst_y, dst_x] = mask[src_y, src_x] & allowed[dst_y, dst_x]
+    out[written] = image[src_y, src_x][written[dst_y, dst_x]]
+    return written
+
+
+def shuffle_others(image: np.ndarray, segments: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Erase the objects a stage is not about and, half the time, paste them back shifted by up
+    to half the image (onto table only, never over the reference or the gripper): where they
+    are in the image then tells nothing about the label.
+
+    image (H, W, 3) uint8; segments (H, W) uint8 (:func:`srlab.data.dataset.pack_segments`).
+    """
+    classes = segment_classes(segments)
+    table = classes == 0
+    if not (classes == 1).any() or not table.any():
+        return image
+    others = _with_edges(classes == 1, table)
+    out = image.copy()
+    out[others] = np.median(image[table], axis=0).astype(np.uint8)
+    if rng.random() < 0.5:
+        _paste(out, image, others, table | others, rng)
+    return out
+
+
+def shuffle_groups(image: np.ndarray, segments: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Each object group (objects that touch or overlap, :func:`srlab.collectors.collect.object_groups`)
+    erased and, independently, half the time put back shifted by up to half the image, the
+    others where they were (onto table only, never over the gripper, its load or a group
+    already put back): what a group looks like stays (a block in its zone, one on another),
+    where the groups stand relative to each other, which the one scene never varies and a
+    test scene always does, tells the stage network nothing.
+
+    image (H, W, 3) uint8; segments (H, W) uint8 (:func:`srlab.data.dataset.pack_segments`)."""
+    groups = segment_groups(segments)
+    ids = [int(g) for g in np.unique(groups) if 0 < g < FIXED_GROUP]
+    table = groups == 0
+    if not ids or not table.any():
+        return image
+    masks = {g: _with_edges(groups == g, table) for g in ids}
+    free = table | np.isin(groups, ids)
+    out = image.copy()
+    fill = np.median(image[table], axis=0).astype(np.uint8)
+    for mask in masks.values():
+        out[mask] = fill
+    for g in rng.permutation(ids):
+        free &= ~_paste(out, image, masks[g], free, rng, move=rng.random() >= 0.5)
+    return out
+
+
+def jitter_colours(image: np.ndarray, amount: float, rng: np.random.Generator) -> np.ndarray:
+    """Scale brightness by up to ``amount`` (a fraction), each channel by up to a further third
+    of it, and multiply by a linear ramp in a random direction, 1 + up to ``amount`` times the
+    distance from the centre in image widths: what a light moved to another side or made
+    brighter does to a matte scene, to first order.
+
+    image (H, W, 3) uint8."""
+    h, w, _ = image.shape
+    gain = 1 + rng.uniform(-amount, amount) + rng.uniform(-amount, amount, 3) / 3
+    angle = rng.uniform(0, 2 * np.pi)
+    yy, xx = np.mgrid[0:h, 0:w]
+    ramp = ((xx - w / 2) * np.cos(angle) + (yy - h / 2) * np.sin(angle)) / max(h, w)
+    scale = gain[None, None, :] * (1 + rng.uniform(0, amount) * ramp)[..., None]
+    return np.clip(image * scale, 0, 255).astype(np.uint8)
+
+
+def paste_distractors(image: np.ndarray, segments: np.ndarray, rng: np.random.Generator,
+                      most: int = 4) -> np.ndarray:
+    """Paint 1 to ``most`` flat shapes (ellipses and rectangles, 3 to 14 pixels across, of any
+    colour) onto table pixels only, never over an object or the gripper nor the table pixels
+    beside them (in an anti-aliased image those hold the object's blended edge, where its
+    sub-pixel position is read): objects that no task has, as test-time distractors are.
+
+    image (H, W, 3) uint8; segments (H, W) uint8 (:func:`srlab.data.dataset.pack_segments`)."""
+    table = segment_classes(segments) == 0
+    h, w = table.shape
+    taken = np.pad(~table, 1)
+    # An object's edge blends into the 8 table pixels around each of its own.
+    table = ~np.any([taken[dy:dy + h, dx:dx + w] for dy in range(3) for dx in range(3)], axis=0)
+    if not table.any():
+        return image
+    out = image.copy()
+    yy, xx = np.mgrid[0:h, 0:w]
+    free = np.flatnonzero(table)
+    for _ in range(int(rng.integers(1, most + 1))):
+        cy, cx = divmod(int(free[rng.integers(len(free))]), w)  # centred on the table
+        ry, rx = rng.uniform(1.5, 7, 2)
+        if rng.random() < 0.5:
+            shape = ((yy - cy) / ry) ** 2 + ((xx - cx) / rx) ** 2 <= 1
+        else:
+            shape = (np.abs(yy - cy) <= ry) & (np.abs(xx - cx) <= rx)
+        out[shape & table] = rng.integers(0, 256, 3).astype(np.uint8)
+    return out
+
+
+@dataclass(frozen=True)
+class Augmentation:
+    """What training does to a frame, each drawn per frame with its probability:
+    ``shuffle_others`` (:func:`shuffle_others`, the reaching nets' image only),
+    ``colour_jitter`` (the amount of :func:`jitter_colours`, every frame; 0 off) and
+    ``distractors`` (the share of frames given :func:`paste_distractors`) and
+    ``stage_shuffle`` (the share of the stage net's images given :func:`shuffle_groups`).
+    All 0: the frames exactly as collected, as in the paper."""
+
+    shuffle_others: float = 0.0
+    colour_jitter: float = 0.0
+    distractors: float = 0.0
+    stage_shuffle: float = 0.0
+
+    @classmethod
+    def of(cls, network) -> "Augmentation":
+        """The augmentation a network config (``cfg.network``) asks for."""
+        return cls(network.shuffle_others, network.colour_jitter, network.distractors,
+                   network.stage_shuffle)
+
+    def __bool__(self) -> bool:
+        return bool(self.shuffle_others or self.colour_jitter or self.distractors
+                    or self.stage_shuffle)
+
+    def apply(self, image: np.ndarray, segments: np.ndarray,
+              rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """(the reaching nets' image, the stage net's image) of one frame."""
+        stage_image = image
+        if self.distractors and rng.random() < self.distractors:
+            stage_image = paste_distractors(stage_image, segments, rng)
+        if self.colour_jitter:
+            stage_image = jitter_colours(stage_image, self.colour_jitter, rng)
+        image = stage_image
+        if self.shuffle_others and rng.random() < self.shuffle_others:
+            # The shapes and the light stay; only where the other objects are changes.
+            image = shuffle_others(image, segments, rng)
+        if self.stage_shuffle and rng.random() < self.stage_shuffle:
+            stage_image = shuffle_groups(stage_image, segments, rng)
+        return image, stage_image
+
+
+class FrameDataset(Dataset):
+    """Frames with their labels, augmented by ``augment`` (:class:`Augmentation`), drawn from
+    a stream of its own per (seed, epoch, frame)."""
+
+    def __init__(self, frames: Frames, index: np.ndarray, labels: LabelConfig, limits: np.ndarray,
+                 tolerance: tuple[float, float], augment: Augmentation = Augmentation(),
+                 seed: int = 0):
+        rel = relative_bottleneck(frames.poses[index], frames.bottlenecks[index])
+        self.augment = augment
+        self.seed = seed
+        self.epoch = 0  # set by EpochShuffle at the start of every epoch
+        self.segments = frames.segments[index]
+        if augment.stage_shuffle and len(index) and not segment_groups(self.segments).any():
+            raise DatasetError("network.stage_shuffle: this dataset has no object groups "
+                               "(collected before srlab recorded them); collect it again")
+        self.images = torch.from_numpy(np.ascontiguousarray(frames.images[index]))
+        self.stage = torch.from_numpy(frames.stages[index])
+        self.action = torch.from_numpy(reach_action(rel, labels, limits).astype(np.float32))
+        self.reached = torch.from_numpy(reached(rel, *tolerance).astype(np.float32))
+        self.relative_pose = torch.from_numpy(rel.astype(np.float32))
+
+    def __len__(self) -> int:
+        return len(self.stage)
+
+    def __getitem__(self, i):
+        image = stage_image = self.images[i]
+        if self.augment:
+            rng = generator(self.seed, TRAIN, 1, self.epoch, i)
+            image, stage_image = (torch.from_numpy(a) for a in
+                                  self.augment.apply(image.numpy(), self.segments[i], rng))
+        return {"image": image, "stage_image": stage_image, "stage": self.stage[i],
+                "action": self.action[i], "reached": self.reached[i],
+                "relative_pose": self.relative_pose[i]}
+
+
+class EpochShuffle(Sampler):
+    """A fresh permutation of ``dataset`` per epoch, from ``(seed, epoch)`` alone; it tells the
+    dataset the epoch too, for its augmentation. Lightning calls :meth:`set_epoch` before
+    every epoch, a resumed fit included."""
+
+    def __init__(self, dataset: FrameDataset, seed: int):
+        self.dataset, self.seed, self.epoch = dataset, seed, 0
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = self.dataset.epoch = int(epoch)
+
+    def __len__(self) -> int:
+        return len(self.dataset)
+
+    def __iter__(self):
+        return iter(generator(self.seed, TRAIN, 2, self.epoch).permutation(len(self.dataset)).tolist())
+
+
+class SelfReplayDataModule(L.LightningDataModule):
+    def __init__(self, dataset_dir: Path, labels: LabelConfig, limits: np.ndarray,
+                 tolerance: tuple[float, float], batch_size: int, seed: int,
+                 val_fraction: float = 0.1, augment: Augmentation = Augmentation()):
+        """``tolerance``: (m, deg) within which a frame counts as at the bottleneck;
+        ``augment``: what is done to the training frames (validation frames stay as they are)."""
+        super().__init__()
+        self.tolerance = tolerance
+        self.augment = augment
+        self.store = TrajectoryStore(dataset_dir)
+        self.labels, self.limits = labels, np.asarray(limits, float)
+        self.batch_size, self.seed, self.val_fraction = batch_size, seed, val_fraction
+        self.train_set: FrameDataset | None = None
+        self.val_set: FrameDataset | None = None
+
+    def setup(self, stage: str | None = None) -> None:
+        if self.train_set is not None:
+            return
+        frames = self.store.load()
+        trajectories = np.unique(frames.trajectories)
+        rng = generator(self.seed, TRAIN, 0)
+        n_val = int(round(self.val_fraction * len(trajectories))) if len(trajectories) > 1 else 0
+        val_traj = rng.choice(trajectories, size=n_val, replace=False)
+        is_val = np.isin(frames.trajectories, val_traj)
+        self.train_set = FrameDataset(frames, np.flatnonzero(~is_val), self.labels, self.limits,
+                                      self.tolerance, self.augment, self.seed)
+        self.val_set = FrameDataset(frames, np.flatnonzero(is_val), self.labels, self.limits,
+                                    self.tolerance)
+
+    def train_dataloader(self) -> DataLoader:
+        return DataLoader(self.train_set, batch_size=self.batch_size,
+                          sampler=EpochShuffle(self.train_set, self.seed),
+                          drop_last=len(self.train_set) > self.batch_size)
+
+    def val_dataloader(self) -> DataLoader:
+        return DataLoader(self.val_set, batch_size=4 * self.batch_size)

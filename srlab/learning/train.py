@@ -1,0 +1,173 @@
+"""Training: one Lightning module and Trainer for every network config, on the run's dataset.
+
+While training, ``<run_dir>/checkpoints/last.ckpt`` holds the state after the last finished
+epoch; an interrupted fit resumes from it and ends with the same weights as an uninterrupted
+one (every random draw of an epoch is keyed by the seed and the epoch, see
+:mod:`srlab.learning.datamodule`). The finished networks are ``<run_dir>/policy.ckpt`` (weights and
+hyperparameters only); the resume checkpoint is then removed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import shutil
+import signal
+import sys
+import threading
+import time
+import zipfile
+from pathlib import Path
+
+import lightning as L
+from hydra.utils import get_class
+from lightning.pytorch.callbacks import ModelCheckpoint
+
+from callbacks.keypoints import KeypointFigure
+from srlab.config import Config
+from srlab.learning.datamodule import Augmentation, SelfReplayDataModule
+from srlab.learning.labels import velocity_limits
+
+log = logging.getLogger(__name__)
+# Lightning sets its loggers to INFO when imported (after Hydra configured logging) and then
+# reports devices and tips on every fit; srlab logs the device itself.
+for _name in ("lightning.pytorch", "lightning.fabric"):
+    logging.getLogger(_name).setLevel(logging.WARNING)
+POLICY_FILE = "policy.ckpt"
+RESUME_FILE = Path("checkpoints") / "last.ckpt"
+
+
+class CheckpointError(ValueError):
+    """A checkpoint file is truncated or not a checkpoint."""
+
+
+def check_checkpoint(path: Path) -> None:
+    """Refuse a truncated or foreign checkpoint in one line (torch checkpoints are zip files
+    whose directory sits at the end, so a cut-off file fails this at once)."""
+    if not zipfile.is_zipfile(path):
+        raise CheckpointError(f"{path}: corrupt checkpoint (not a complete torch file)")
+
+
+def make_logger(cfg: Config, run_dir: Path):
+    """The configured Lightning logger writing under ``run_dir``, or None."""
+    if cfg.logger._target_ is None:
+        return None
+    kwargs = dict(cfg.logger.kwargs)
+    if cfg.logger.name == "wandb":
+        import wandb
+
+        # wandb's own console lines (a deprecation notice, a run summary after the results
+        # table) say nothing offline; srlab prints where the run is (srlab.app.finish_logger).
+        wandb.setup(wandb.Settings(silent=True,
+                                   mode="offline" if kwargs.get("offline") else "online"))
+        kwargs.setdefault("name", f"{cfg.task.name}-{cfg.collector.name}-s{cfg.seed}")
+    return get_class(cfg.logger._target_)(save_dir=str(run_dir), **kwargs)
+
+
+def network_class(cfg: Config):
+    return get_class(cfg.network._target_)
+
+
+def module_kwargs(cfg: Config) -> dict:
+    """The Lightning module's arguments from a run's config, except ``num_stages``."""
+    net, head = cfg.network, cfg.head
+    return dict(
+        keypoints=cfg.task.keypoints, shared_encoder=net.shared_encoder, lr=net.lr,
+        lr_schedule=net.lr_schedule,
+        weight_decay=net.weight_decay, recon_weight=net.recon_weight,
+        reached_pos_weight=net.reached_pos_weight, hidden=tuple(net.hidden),
+        image_size=cfg.robot.image_size, head=head.kind,
+        pose_scale=tuple(float(v) for v in head.pose_scale), pose_transform=head.pose_transform,
+        gains=(float(cfg.labels.gain_linear), float(cfg.labels.gain_yaw)),
+        limits=tuple(float(v) for v in velocity_limits(cfg.robot.max_linear_speed,
+                                                       cfg.robot.max_yaw_rate)),
+        tolerance=(float(cfg.task.reached_position), float(cfg.task.reached_yaw_deg)),
+        reached_sharpness=float(head.reached_sharpness))
+
+
+def build_module(cfg: Config, num_stages: int):
+    return network_class(cfg)(num_stages=num_stages, **module_kwargs(cfg))
+
+
+def train(cfg: Config, run_dir: Path, num_stages: int, logger=None) -> dict:
+    """Fit the networks on ``run_dir/dataset``; returns training facts for results.json."""
+    L.seed_everything(cfg.seed, workers=True, verbose=False)
+    datamodule = SelfReplayDataModule(
+        run_dir / "dataset", cfg.labels,
+        velocity_limits(cfg.robot.max_linear_speed, cfg.robot.max_yaw_rate),
+        (cfg.task.reached_position, cfg.task.reached_yaw_deg), cfg.budget.batch_size, cfg.seed,
+        cfg.network.val_fraction, Augmentation.of(cfg.network))
+    module = build_module(cfg, num_stages)
+    resume = run_dir / RESUME_FILE
+    # One file, last.ckpt, replaced after every epoch: enough to resume, and one copy on disk.
+    checkpoint = ModelCheckpoint(dirpath=resume.parent, filename=resume.stem, save_top_k=1,
+                                 enable_version_counter=False, every_n_epochs=1)
+    trainer = L.Trainer(
+        max_epochs=cfg.budget.epochs, logger=logger if logger is not None else False,
+        callbacks=[checkpoint, KeypointFigure(run_dir / "figures")],
+        deterministic=True, accelerator="auto", devices=1, default_root_dir=str(run_dir),
+        log_every_n_steps=10, enable_model_summary=False, num_sanity_val_steps=0,
+        # A bar on a terminal; in a log file its redraws would be thousands of lines.
+        enable_progress_bar=sys.stderr.isatty())
+    if resume.exists():
+        check_checkpoint(resume)
+        log.info("training resumes from %s", resume)
+    start = time.perf_counter()
+    with _ctrl_c_noted() as ctrl_c:
+        try:
+            trainer.fit(module, datamodule=datamodule,
+                        ckpt_path=str(resume) if resume.exists() else None)
+        except SystemExit:
+            # Lightning turns Ctrl-C into sys.exit(1) after its own shutdown; it is an interrupt.
+            if trainer.interrupted:
+                raise KeyboardInterrupt from None
+            raise
+    if ctrl_c.is_set():
+        # A Ctrl-C that landed in a finaliser is printed and swallowed by Python, and the fit
+        # went on; it was still asked for, so the networks are not written.
+        raise KeyboardInterrupt
+    seconds = time.perf_counter() - start
+    trainer.save_checkpoint(run_dir / POLICY_FILE, weights_only=True)
+    shutil.rmtree(resume.parent, ignore_errors=True)
+    metrics = {k: float(v) for k, v in trainer.callback_metrics.items()}
+    samples = len(datamodule.train_set) * cfg.budget.epochs
+    log.info("trained %d epochs on %d frames (%s) in %.0f s", cfg.budget.epochs,
+             len(datamodule.train_set), trainer.strategy.root_device, seconds)
+    return {"epochs": cfg.budget.epochs, "train_frames": len(datamodule.train_set),
+            "val_frames": len(datamodule.val_set), "seconds": seconds,
+            "samples_per_second": samples / seconds if seconds > 0 else None,
+            "final_metrics": metrics}
+
+
+@contextlib.contextmanager
+def _ctrl_c_noted():
+    """Notes every Ctrl-C in an event and raises KeyboardInterrupt as Python's own handler does."""
+    noted = threading.Event()
+    if threading.current_thread() is not threading.main_thread():
+        yield noted
+        return
+
+    def handler(signum, frame):
+        noted.set()
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield noted
+    finally:
+        # Lightning ignores further Ctrl-C while it shuts down; leave that as it set it.
+        if signal.getsignal(signal.SIGINT) is handler:
+            signal.signal(signal.SIGINT, previous)
+
+
+def load_policy(cfg: Config, run_dir: Path):
+    path = run_dir / POLICY_FILE
+    check_checkpoint(path)
+    try:
+        module = network_class(cfg).load_from_checkpoint(path, map_location="cpu",
+                                                         weights_only=False)
+    except (RuntimeError, KeyError, EOFError, OSError, ValueError) as err:
+        raise CheckpointError(f"{path}: unreadable checkpoint ({str(err).splitlines()[0]})") \
+            from None
+    module.eval()
+    return module

@@ -1,0 +1,1 @@
+"""Tools for people: task pictures, keyboard teleoperation, tolerance tables."""
