@@ -13,6 +13,8 @@ import imageio.v3 as iio
 import lightning as L
 import numpy as np
 
+from srlab.learning.keypoint_figure import keypoint_figure
+
 
 class KeypointFigure(L.Callback):
     def __init__(self, out_dir: Path, every_n_epochs: int = 5, frames: int = 4):
@@ -37,7 +39,7 @@ class KeypointFigure(L.Callback):
             return
         self.out_dir.mkdir(parents=True, exist_ok=True)
         for net in ("stage", "reach_0"):
-            figure = pl_module.keypoint_figure(images, net=net)
+            figure = keypoint_figure(pl_module, images, net=net)
             iio.imwrite(self.out_dir / f"keypoints_{net}_epoch{epoch:03d}.png", figure)
             log_image = getattr(trainer.logger, "log_image", None)
             if log_image is not None:

@@ -17,7 +17,6 @@ import argparse
 from pathlib import Path
 
 import srlab  # noqa: F401  (chooses the EGL backend before mujoco loads)
-import numpy as np
 import torch
 
 from srlab.app import load_trained_run

@@ -33,7 +33,7 @@ MULTIRUN_FLAGS = ("-m", "--multirun")
 
 # Failures that are the user's input or a file on disk, reported as one line.
 def _user_errors() -> tuple[type[BaseException], ...]:
-    from srlab.app import MissingInput
+    from srlab.run_dir import MissingInput
     from srlab.data.dataset import DatasetError
     from srlab.demonstration.demo import DemoFileError
     from srlab.demonstration.operator import DemoFailed

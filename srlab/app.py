@@ -7,9 +7,8 @@
     all      demo, collect, train, eval; each skipped when its output is already complete
     oracle   true bottlenecks + replay on test configurations (the premise check) -> evals/<NNN>/
 
-Before anything is written the command is checked against the run directory: the inputs the
-phases need must be there and intact, and the command must describe the run the directory
-holds (:func:`check_fits_run`). So a rejected command leaves every file as it was.
+Before anything is written the command is checked against the run directory
+(:mod:`srlab.run_dir`), so a rejected command leaves every file as it was.
 """
 
 from __future__ import annotations
@@ -23,7 +22,6 @@ import time
 from pathlib import Path
 
 from hydra.utils import get_class
-from omegaconf import OmegaConf
 from tqdm.auto import tqdm
 from tqdm.contrib.logging import logging_redirect_tqdm
 
@@ -37,41 +35,20 @@ from srlab.evaluation.controller import SelfReplayController
 from srlab.evaluation.evaluate import evaluate
 from srlab.evaluation.paper import paper_success
 from srlab.evaluation.results import (
-    PendingEvaluation, RecordError, disturbance_summary, now, read_results, summarize,
-    write_results,
+    PendingEvaluation, disturbance_summary, now, read_results, summarize, write_results,
 )
 from srlab.learning.labels import velocity_limits
-from srlab.learning.train import POLICY_FILE, check_checkpoint, load_policy, make_logger, train
+from srlab.learning.train import POLICY_FILE, load_policy, make_logger, train
+from srlab.run_dir import (
+    DATA_FACTS, DEMO_FILE, check_fits_run, check_inputs, config_dict, data_source, flat,
+    is_test_time, load_demo, recorded_config,
+)
 from srlab.seeding import demo_rng, seed_everything
 from srlab.sim.build import make_robot, make_task
 from srlab.sim.perturb import Perturbations
 
 log = logging.getLogger("srlab")
-DEMO_FILE = "demo.npz"
 PHASE_ORDER = ("demo", "collect", "train", "eval")
-
-# Config keys that only change how a trained run is evaluated: a later evaluation may set them
-# differently from the run's own config (and its record says so). Every other key describes
-# the run itself and must match what the run directory was made with.
-TEST_TIME_KEYS = ("phase", "logger", "eval", "budget.eval_episodes", "budget.max_episode_steps",
-                  "network.reached_threshold", "network.reached_agreement", "network.stage_gate",
-                  "network.stage_back_steps", "network.reached_frames", "network.height",
-                  "head.reached_threshold")
-
-
-# Config keys that shape the collected data: a run may train on another run's data
-# (``data_from``) only where all of them are the same. The networks' size may differ (like
-# network.*, it shaped only which starts the active collector chose).
-DATA_KEYS = ("seed", "task", "robot", "collector", "labels", "budget.trajectories_per_stage")
-NOT_DATA_KEYS = ("task.keypoints",)
-# What results.json says about the demo and the collection, carried over with the data.
-DATA_FACTS = ("demo", "collection", "dataset_fingerprint", "dataset_size_per_stage",
-              "robot_time_collecting_s")
-
-
-class MissingInput(RuntimeError):
-    """A phase was asked to run on a run directory that lacks an earlier phase's output."""
-
 
 def method_name(cfg: Config) -> str:
     return "oracle" if cfg.phase == "oracle" else f"self_replay_{cfg.collector.name}"
@@ -90,112 +67,6 @@ def code_version() -> str:
     except (OSError, subprocess.SubprocessError):
         pass
     return __version__
-
-
-# -- checks before anything is written -------------------------------------------------------------
-def _flat(value, prefix: str = "") -> dict:
-    if isinstance(value, dict):
-        out = {}
-        for k, v in value.items():
-            out.update(_flat(v, f"{prefix}{k}."))
-        return out
-    return {prefix[:-1]: value}
-
-
-# Classes whose modules moved into srlab's subpackages (after 6f62f1f): a run made before names
-# them by their old paths, which mean the same classes.
-MOVED_TARGETS = {
-    "srlab.robot.MujocoGripper": "srlab.sim.robot.MujocoGripper",
-    "srlab.collect.RandomCollector": "srlab.collectors.collect.RandomCollector",
-    "srlab.active.ActiveCollector": "srlab.collectors.active.ActiveCollector",
-    "srlab.learner.SelfReplayModule": "srlab.learning.learner.SelfReplayModule",
-}
-
-
-def _recorded(record: dict) -> dict:
-    """A results record's config, flat, with moved classes under their present paths."""
-    old = _flat(record.get("config") or {})
-    return {k: MOVED_TARGETS.get(v, v) if k.endswith("_target_") else v for k, v in old.items()}
-
-
-def _under(key: str, prefixes) -> bool:
-    """``key`` is one of ``prefixes`` or inside one of them (``eval`` holds ``eval.seed``)."""
-    return any(key == k or key.startswith(k + ".") for k in prefixes)
-
-
-def _is_test_time(key: str) -> bool:
-    return _under(key, TEST_TIME_KEYS)
-
-
-def config_dict(cfg: Config) -> dict:
-    return OmegaConf.to_container(OmegaConf.structured(cfg))
-
-
-def check_fits_run(cfg: Config, record: dict, run_dir: Path) -> None:
-    """Refuse a command that describes another run than the one ``run_dir`` holds: every key
-    but the test-time ones (:data:`TEST_TIME_KEYS`) must have the value the run was made with.
-    Keys the record lacks (added to srlab since) are not compared."""
-    if not record:
-        return
-    if record.get("method") == "oracle" and cfg.phase != "oracle":
-        raise RecordError(f"phase={cfg.phase}: {run_dir} holds an oracle check, not a "
-                          "Self-Replay run; use a new hydra.run.dir")
-    old = _recorded(record)
-    new = _flat(config_dict(cfg))
-    for group in ("task", "robot", "collector", "network", "head", "budget"):
-        key = f"{group}.name"
-        if key in old and key in new and old[key] != new[key]:
-            raise RecordError(f"{group}={new[key]}: {run_dir} is a run of {group}={old[key]}; "
-                              f"give the run's own value (run={run_dir} gives them all) or a "
-                              "new hydra.run.dir")
-    for key, value in new.items():
-        if _is_test_time(key) or key not in old or old[key] == value:
-            continue
-        raise RecordError(f"{key}={value}: {run_dir} was made with {key}={old[key]}; give the "
-                          f"run's own value (run={run_dir} gives them all) or a new "
-                          "hydra.run.dir")
-
-
-def check_inputs(cfg: Config, task, run_dir: Path, record: dict) -> None:
-    """Every input the command's phases need is on disk and readable (else one line)."""
-    first = "demo" if cfg.phase in ("all", "oracle") else cfg.phase
-    if first in ("collect", "eval"):
-        load_demo(task, run_dir)
-    elif (run_dir / DEMO_FILE).exists():
-        Demo.load(run_dir / DEMO_FILE, task=task.name, num_stages=task.num_stages)
-    if first == "train" and "collection" not in record and cfg.data_from is None:
-        raise MissingInput(f"{run_dir / 'dataset'}: no complete collection; run phase=collect "
-                           "first")
-    if first == "eval":
-        if not (run_dir / POLICY_FILE).exists():
-            raise MissingInput(f"{run_dir / POLICY_FILE}: no trained networks; run phase=train "
-                               "first")
-        check_checkpoint(run_dir / POLICY_FILE)
-    if cfg.phase == "all" and (run_dir / POLICY_FILE).exists():
-        check_checkpoint(run_dir / POLICY_FILE)
-
-
-def data_source(cfg: Config, record: dict, run_dir: Path) -> tuple[Path, dict] | None:
-    """The run directory ``data_from`` names and its record, if this command must bring its
-    data in (a fresh run directory); one line if that run cannot lend its data to this one."""
-    if cfg.data_from is None or record:
-        return None  # (a run's own data_from is checked with the rest of its config)
-    source = Path(cfg.data_from)
-    if source == run_dir.resolve():
-        raise RecordError(f"data_from={source}: that is this run's own directory")
-    lent = read_results(source)
-    if "collection" not in lent or not (source / DEMO_FILE).is_file():
-        raise MissingInput(f"data_from={source}: no finished collection there (results.json "
-                           "with a collection, and demo.npz)")
-    old, new = _recorded(lent), _flat(config_dict(cfg))
-    # (a group's name first: "collector=random" says more than the first key it changes)
-    for key, value in sorted(new.items(), key=lambda item: not item[0].endswith(".name")):
-        if _under(key, DATA_KEYS) and key not in NOT_DATA_KEYS and key in old \
-                and old[key] != value:
-            shown = key[:-len(".name")] if key.endswith(".name") else key
-            raise RecordError(f"{shown}={value}: data_from={source} was collected with "
-                              f"{shown}={old[key]}")
-    return source, lent
 
 
 def bring_data(cfg: Config, run_dir: Path, overrides: list[str], source: Path,
@@ -235,13 +106,6 @@ def record_demo(cfg: Config, task, robot, run_dir: Path) -> tuple[Demo, dict]:
         "file": DEMO_FILE, "sha256": digest, "steps": int(len(demo.trajectory["actions"])),
         "bottleneck_poses": demo.bottleneck_poses, "placement": demo.placement,
         "interaction_steps": [len(a) for a in demo.interaction_actions]}}
-
-
-def load_demo(task, run_dir: Path) -> Demo:
-    path = run_dir / DEMO_FILE
-    if not path.exists():
-        raise MissingInput(f"{path}: no demo in this run directory; run phase=demo first")
-    return Demo.load(path, task=task.name, num_stages=task.num_stages)
 
 
 def load_trained_run(run_dir: Path, overrides: list[str]):
@@ -308,11 +172,11 @@ def eval_settings(cfg: Config, record: dict) -> dict:
     e = cfg.eval
     perturbations = {"distractors": e.distractors, "lighting_moved": e.lighting.moved,
                      "disturbance": e.disturbance}
-    old = _recorded(record)
+    old = recorded_config(record)
     # (a key the run's record lacks was added since: the run had its default)
     defaults = {f"network.{f.name}": f.default for f in dataclasses.fields(NetworkConfig)}
-    controller = {key: value for key, value in _flat(config_dict(cfg)).items()
-                  if key.startswith("network.") and _is_test_time(key)
+    controller = {key: value for key, value in flat(config_dict(cfg)).items()
+                  if key.startswith("network.") and is_test_time(key)
                   and old.get(key, defaults.get(key)) != value}
     return {"perturbations": perturbations, "controller": controller,
             "oracle_parts": list(cfg.eval.oracle)}
@@ -485,8 +349,8 @@ def _evaluate(cfg: Config, task, robot, run_dir: Path, demo: Demo, logger, recor
             "run": {k: record.get(k) for k in ("task", "method", "collector", "network", "head",
                                                 "seed", "budget", "overrides")},
             "eval_seed": cfg.eval.seed, "command_overrides": overrides, "main": main,
-            "test_time_config": {k: v for k, v in _flat(config_dict(cfg)).items()
-                                 if _is_test_time(k) and not k.startswith(("phase", "logger"))},
+            "test_time_config": {k: v for k, v in flat(config_dict(cfg)).items()
+                                 if is_test_time(k) and not k.startswith(("phase", "logger"))},
             "paper_success_rate": paper, "created": now(), "code_version": code_version(),
             "wall_time_s": time.perf_counter() - start}
         eval_id = pending.commit(evaluation)

@@ -19,7 +19,7 @@ def test_oracle_phase_reports_a_success_rate(tmp_path):
     result = run_srlab("phase=oracle", "task=cup", "eval.episodes=3", f"hydra.run.dir={tmp_path}")
     assert result.returncode == 0, result.stderr
     results = json.loads((tmp_path / "results.json").read_text())
-    # The oracle solves every test configuration (tests/test_oracle.py: >= 0.95 on each task).
+    # The oracle solves every test configuration (tests/demonstration/test_oracle.py: >= 0.95 on each task).
     assert results["episodes"] == results["successes"] == 3 and results["method"] == "oracle"
     low, high = results["wilson_95"]
     assert 0 <= low <= results["success_rate"] <= high <= 1

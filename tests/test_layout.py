@@ -19,7 +19,7 @@ LAYERS = [
     {"srlab.collectors"},
     {"srlab.evaluation"},
     {"srlab.tools"},
-    {"srlab.app", "srlab.envs", "srlab.__main__"},
+    {"srlab.run_dir", "srlab.app", "srlab.envs", "srlab.__main__"},
 ]
 
 
@@ -85,7 +85,7 @@ def test_no_import_cycles():
 
 
 def test_runs_made_before_the_move_still_fit_their_commands(tmp_path):
-    from srlab.app import MOVED_TARGETS, check_fits_run, config_dict
+    from srlab.run_dir import MOVED_TARGETS, check_fits_run, config_dict
     from srlab.config import compose_config, validate
     from srlab.evaluation.results import RecordError
 
@@ -98,3 +98,9 @@ def test_runs_made_before_the_move_still_fit_their_commands(tmp_path):
     config["robot"]["_target_"] = "my_lab.robots.OtherArm"
     with pytest.raises(RecordError, match="robot._target_"):
         check_fits_run(cfg, {"config": config}, tmp_path)
+
+
+def test_no_module_over_400_lines():
+    long = {name: n for name, path in _modules().items()
+            if (n := len(path.read_text().splitlines())) > 400}
+    assert not long, long

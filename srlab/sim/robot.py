@@ -14,8 +14,6 @@ Frames and shapes:
 from __future__ import annotations
 
 import math
-import os
-import sys
 from pathlib import Path
 from typing import Callable, Iterable, Mapping, Optional, Sequence
 
@@ -26,9 +24,8 @@ from srlab.config import RobotConfig
 from srlab.sim.geometry import (
     compose, gripper_to_world, quat_from_yaw, world_to_gripper, wrap_angle, yaw_from_quat,
 )
+from srlab.sim.scene import PREFIX, use_egl_if_headless, build_model
 
-GRIPPER_XML = Path(__file__).resolve().parent / "robots" / "gripper.xml"
-PREFIX = "robot/"
 # What :meth:`MujocoGripper.touching_pairs` calls the gripper.
 GRIPPER = "gripper"
 # Warnings that mean the simulation state can no longer be trusted.
@@ -37,51 +34,8 @@ _FATAL_WARNINGS = ("mjWARN_BADQPOS", "mjWARN_BADQVEL", "mjWARN_BADQACC")
 MAX_PENETRATION = 0.02
 
 
-def _use_egl_if_headless() -> None:
-    """Render with EGL when MuJoCo picked its OpenGL backend before srlab could ask for it.
-
-    MuJoCo chooses the backend from MUJOCO_GL once, when ``mujoco`` is first imported; srlab
-    sets MUJOCO_GL=egl only if unset and only on its own import, so after ``import mujoco;
-    import srlab`` MuJoCo holds GLFW, which needs a display and fails headless. If MuJoCo saw
-    MUJOCO_GL unset and the environment now asks for EGL (srlab set it) or Linux has no
-    display, switch it to EGL; an explicit choice (MUJOCO_GL=glfw, osmesa, ...) is kept.
-    """
-    try:
-        from mujoco.rendering.classic import gl_context
-    except ImportError:  # another MuJoCo layout: leave it alone
-        return
-    if getattr(gl_context, "_MUJOCO_GL", None) != "":
-        return
-    wanted = os.environ.get("MUJOCO_GL", "").lower().strip()
-    headless = sys.platform.startswith("linux") and not (
-        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-    if wanted == "egl" or (wanted == "" and headless):
-        from mujoco.egl import GLContext
-
-        gl_context.GLContext = GLContext
-        gl_context._MUJOCO_GL = "egl"
-
-
 class PhysicsError(RuntimeError):
     """The simulation diverged (NaN, bad accelerations, deep penetration)."""
-
-
-def build_model(scene_xml: Path, finger_friction: float = 1.0, physics_timestep: float = 0.002,
-                distractors: Sequence = ()) -> mujoco.MjModel:
-    """Compile a task scene with the gripper attached at the world origin, plus the given
-    :class:`srlab.sim.perturb.DistractorShape` bodies (test time only)."""
-    spec = mujoco.MjSpec.from_file(str(scene_xml))
-    if distractors:
-        from srlab.sim.perturb import add_distractors
-
-        add_distractors(spec, list(distractors))
-    gripper = mujoco.MjSpec.from_file(str(GRIPPER_XML))
-    spec.attach(gripper, prefix=PREFIX, frame=spec.worldbody.add_frame())
-    model = spec.compile()
-    model.opt.timestep = physics_timestep
-    for side in ("left", "right"):
-        model.geom(f"{PREFIX}{side}_pad").friction[0] = finger_friction
-    return model
 
 
 class MujocoGripper:
@@ -342,7 +296,7 @@ class MujocoGripper:
     def _renderer(self, height: int, width: int) -> mujoco.Renderer:
         key = (height, width)
         if key not in self._renderers:
-            _use_egl_if_headless()
+            use_egl_if_headless()
             self._renderers[key] = mujoco.Renderer(self.model, height, width)
         return self._renderers[key]
 
@@ -364,7 +318,7 @@ class MujocoGripper:
         the placed object it hangs from, as a button with its base; 0 the table, -1 none)."""
         size = self.cfg.image_size
         if self._segmenter is None:
-            _use_egl_if_headless()
+            use_egl_if_headless()
             self._segmenter = mujoco.Renderer(self.model, size, size)
             self._segmenter.enable_segmentation_rendering()
         self._segmenter.update_scene(self.data, camera=self._camera)

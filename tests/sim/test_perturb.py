@@ -16,7 +16,7 @@ from srlab.sim.perturb import (DISTRACTOR_COLOURS, DISTRACTOR_PREFIX, DISTRACTOR
                            Disturbance, Perturbations)
 
 from conftest import run_srlab, typed_config
-from test_evaluation import TrueBottleneckController, scripted_demo
+from truth import TrueBottleneckController, scripted_demo
 
 
 def _perturbed(world, *overrides):

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 import torch
 
-from srlab.collectors.active import ActiveCollector, CrossEntropySearch, maximise, nearest_first
+from srlab.collectors.active import ActiveCollector
+from srlab.collectors.search import CrossEntropySearch, maximise, nearest_first
 from srlab.collectors.collect import RandomCollector
 from srlab.data.dataset import TrajectoryStore
 from srlab.data.npzio import read_npz

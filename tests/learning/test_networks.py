@@ -8,6 +8,7 @@ import pytest
 import torch
 from torch.utils.data import DataLoader, Dataset
 
+from srlab.learning.keypoint_figure import keypoint_figure
 from srlab.learning.learner import SelfReplayModule, reach_net, reached_net
 from srlab.learning.networks import DSAE, MLPHead, SpatialSoftArgmax
 
@@ -242,7 +243,7 @@ def test_predict_shapes_ranges_and_mode(shared_encoder):
 def test_keypoint_figure():
     module = SelfReplayModule(num_stages=2, keypoints=6)
     images = random_batch(2, [0] * 6)["image"].numpy()
-    figure = module.keypoint_figure(images, net=reached_net(1))
+    figure = keypoint_figure(module, images, net=reached_net(1))
     assert figure.dtype == np.uint8 and figure.shape == (4 * 64 * 4, 3 * 64 * 4, 3)
     # First panel of a row: the frame upscaled; third panel: the same frame with dots on it.
     row = figure[:256]
@@ -250,9 +251,9 @@ def test_keypoint_figure():
     assert not np.array_equal(row[:, 512:], row[:, :256])
     # The reconstruction panel is grey.
     assert (row[:, 256:512, 0] == row[:, 256:512, 1]).all()
-    assert module.keypoint_figure(images[0]).shape == (256, 768, 3)
+    assert keypoint_figure(module, images[0]).shape == (256, 768, 3)
     with pytest.raises(ValueError, match="unknown net"):
-        module.keypoint_figure(images, net="reach_5")
+        keypoint_figure(module, images, net="reach_5")
 
 
 def test_log_pose_transform_round_trips_and_weighs_millimetres_near_the_bottleneck():

@@ -39,7 +39,7 @@ def test_keyboard_demo_of_cup_is_a_working_demo(world, tmp_path):
     """Working: every stage's bottleneck is recorded where the person marked it, the demo
     solved its scene, replaying it there solves the scene again, and Self-Replay's premise
     holds with it (true bottlenecks + its interactions solve every test configuration, as
-    with the scripted operator's demo in tests/test_oracle.py)."""
+    with the scripted operator's demo in tests/demonstration/test_oracle.py)."""
     cfg, task, robot = world("task=cup")
     teleop = Teleop(task, robot, task.sample_placement(demo_rng(0)))
     marked = []

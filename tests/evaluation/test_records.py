@@ -4,7 +4,6 @@ redone, and bad input ends in one line (exit status 2) without leaving anything 
 
 import json
 import os
-import shutil
 import subprocess
 
 import pytest

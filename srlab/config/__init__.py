@@ -1,0 +1,25 @@
+"""Structured schemas of every config group (one module per group), and composing and
+validating a config: ``from srlab.config import Config, compose_config, validate``."""
+
+from srlab.config.base import (
+    CONF_DIR, HEIGHT_SOURCES, ORACLE_PARTS, PHASES, REPO_ROOT, TABLE_HALF_EXTENTS, TASKS_DIR,
+    ConfigError,
+)
+from srlab.config.collector import ActiveCollectorConfig, CollectorConfig
+from srlab.config.compose import (
+    check_known_keys, compose_config, group_options, register_configs, validate,
+)
+from srlab.config.network import HeadConfig, NetworkConfig
+from srlab.config.robot import RobotConfig
+from srlab.config.run import (
+    BudgetConfig, Config, EvalConfig, LabelConfig, LightingConfig, LoggerConfig,
+)
+from srlab.config.task import PlacementConfig, StackTaskConfig, TaskConfig
+
+__all__ = [
+    "CONF_DIR", "HEIGHT_SOURCES", "ORACLE_PARTS", "PHASES", "REPO_ROOT", "TABLE_HALF_EXTENTS",
+    "TASKS_DIR", "ActiveCollectorConfig", "BudgetConfig", "CollectorConfig", "Config",
+    "ConfigError", "EvalConfig", "HeadConfig", "LabelConfig", "LightingConfig", "LoggerConfig",
+    "NetworkConfig", "PlacementConfig", "RobotConfig", "StackTaskConfig", "TaskConfig",
+    "check_known_keys", "compose_config", "group_options", "register_configs", "validate",
+]

@@ -1,0 +1,114 @@
+"""The ``network`` and ``head`` groups: the DSAE networks, their training and augmentation,
+the test-time controller's thresholds, and what the reaching nets output."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import List, Optional
+
+from omegaconf import MISSING
+
+from srlab.config.base import HEIGHT_SOURCES, require
+
+
+@dataclass
+class NetworkConfig:
+    """The networks and their training: a DSAE per net (the paper) or one shared encoder."""
+
+    _target_: str = MISSING
+    name: str = MISSING
+    shared_encoder: bool = False
+    lr: float = 1e-3
+    # constant (the paper's Adam) | cosine: decays to 1% of lr over the fit (srlab/learning/learner.py)
+    lr_schedule: str = "constant"
+    weight_decay: float = 0.0
+    recon_weight: float = 1.0
+    reached_pos_weight: float = 2.0
+    hidden: List[int] = field(default_factory=lambda: [256, 256])
+    val_fraction: float = 0.1
+    # Test time: r_j(o) above this fires the replay; null: the head's reached_threshold.
+    reached_threshold: Optional[float] = None
+    # ...and only while pi_j's command says the bottleneck is within this many times the
+    # task's reached_position (0: the classifier alone decides, as in the paper).
+    reached_agreement: float = 2.0
+    # ...and only once it said so on this many control steps running (1: at once, the paper).
+    reached_frames: int = 3
+    # Test time: where the bottleneck's height comes from. learned: the image (the paper);
+    # demo: the demo's bottleneck height, every object standing on the table, against the
+    # robot's own height (kinematics); pi_j and r_j then judge the horizontal offset and yaw.
+    height: str = "demo"
+    # Test time: the stage network's argmax runs only over stages up to the one after the last
+    # replayed interaction (a stage is completed only by replaying it; going back stays free).
+    stage_gate: bool = True
+    # Test time: going back below the stage after the last replayed interaction needs the stage
+    # network to name an earlier stage on this many control steps running (100: 5 s at 20 Hz;
+    # 1: at once, the paper).
+    stage_back_steps: int = 100
+    # Share of training frames in which the objects a stage is not about are erased and
+    # pasted elsewhere (srlab.learning.datamodule.shuffle_others; masks from the simulator's
+    # segmentation). 0 trains on the frames exactly as the paper does.
+    shuffle_others: float = 0.8
+    # Every training frame's brightness, colour balance and a brightness ramp changed by up to
+    # this fraction (srlab.learning.datamodule.jitter_colours): for a moved light. 0: off (the paper).
+    colour_jitter: float = 0.0
+    # Share of training frames given 1 to 4 flat shapes of any colour on the table (pixels
+    # from the simulator's segmentation): for distractors. 0: off (the paper). 0.5 since
+    # 2026-12-16: fork, hammer, cut and cup on eval.seed=2000 won 38 more of 80 episodes with
+    # 4 distractors, 3 fewer clean.
+    distractors: float = 0.5
+    # Share of the stage net's training frames in which each group of objects that touch or
+    # overlap is moved on its own (srlab.learning.datamodule.shuffle_groups): the one scene's
+    # arrangement of the groups then tells no stage. 0: off (the paper).
+    stage_shuffle: float = 0.0
+
+    def __post_init__(self) -> None:
+        require(self.lr > 0, "network.lr", "must be > 0")
+        require(self.lr_schedule in ("constant", "cosine"), "network.lr_schedule",
+                 f"must be constant or cosine, not {self.lr_schedule!r}")
+        require(self.weight_decay >= 0, "network.weight_decay", "must be >= 0")
+        require(self.recon_weight >= 0, "network.recon_weight", "must be >= 0")
+        require(self.reached_pos_weight > 0, "network.reached_pos_weight", "must be > 0")
+        require(len(self.hidden) > 0 and all(h > 0 for h in self.hidden), "network.hidden",
+                 "needs positive layer sizes")
+        require(0 <= self.val_fraction < 1, "network.val_fraction", "must be in [0, 1)")
+        require(self.reached_threshold is None or 0 < self.reached_threshold < 1,
+                 "network.reached_threshold", "must be in (0, 1) or null")
+        require(0 <= self.shuffle_others <= 1, "network.shuffle_others", "must be in [0, 1]")
+        require(0 <= self.colour_jitter < 1, "network.colour_jitter", "must be in [0, 1)")
+        require(0 <= self.distractors <= 1, "network.distractors", "must be in [0, 1]")
+        require(0 <= self.stage_shuffle <= 1, "network.stage_shuffle", "must be in [0, 1]")
+        require(self.reached_agreement >= 0, "network.reached_agreement", "must be >= 0")
+        require(self.reached_frames >= 1, "network.reached_frames", "must be >= 1")
+        require(self.stage_back_steps >= 1, "network.stage_back_steps", "must be >= 1")
+        require(self.height in HEIGHT_SOURCES, "network.height",
+                 f"must be one of {HEIGHT_SOURCES}, not {self.height!r}")
+
+
+@dataclass
+class HeadConfig:
+    """What the reaching nets output (``kind``): ``velocity`` (the paper: an action, plus a
+    reached classifier) or ``pose`` (the relative bottleneck pose; action and reached test
+    derived from it, see srlab/learning/learner.py). The pose is regressed through ``pose_transform``:
+    ``linear`` (divided by ``pose_scale``, m, m, m, rad) or ``log`` (sign(x) log(1 + |x| /
+    pose_scale): about linear within ``pose_scale`` of the bottleneck and logarithmic beyond,
+    so a millimetre there weighs as much as centimetres far away)."""
+
+    name: str = MISSING
+    kind: str = "velocity"
+    pose_scale: List[float] = field(default_factory=lambda: [0.1, 0.1, 0.1, 1.0])
+    pose_transform: str = "linear"
+    reached_sharpness: float = 8.0
+    # Test time (unless network.reached_threshold is set): r_j fires above this probability.
+    # For a pose head that is a margin: the estimate must lie within 1 - logit(p) / sharpness
+    # of the tolerance (0.5: all of it; 0.9: 0.73 of it).
+    reached_threshold: float = 0.5
+
+    def __post_init__(self) -> None:
+        require(self.kind in ("velocity", "pose"), "head.kind",
+                 f"must be 'velocity' or 'pose', got '{self.kind}'")
+        require(self.pose_transform in ("linear", "log"), "head.pose_transform",
+                 f"must be 'linear' or 'log', got '{self.pose_transform}'")
+        require(len(self.pose_scale) == 4 and all(v > 0 for v in self.pose_scale),
+                 "head.pose_scale", "needs four positive scales")
+        require(self.reached_sharpness > 0, "head.reached_sharpness", "must be > 0")
+        require(0 < self.reached_threshold < 1, "head.reached_threshold", "must be in (0, 1)")

@@ -1,0 +1,137 @@
+"""The run as a whole: labels, budget, logger, evaluation and the top-level keys."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Dict, List, Optional
+
+from omegaconf import MISSING
+
+from srlab.config.base import ORACLE_PARTS, PHASES, require
+
+
+@dataclass
+class LabelConfig:
+    """How poses become training labels, and the collector's approach controller.
+
+    The reaching label is a proportional controller toward the bottleneck in the gripper
+    frame, clipped to the backend's limits; the collector executes exactly that controller,
+    so its trajectories are what the learned policy should do.
+    """
+
+    # High enough that the label stays large near the bottleneck (at 1 cm, half the speed
+    # limit), where a regression error would otherwise stall the gripper; below 1 / control dt
+    # so the controller never overshoots.
+    gain_linear: float = 5.0  # 1/s
+    gain_yaw: float = 4.0  # 1/s
+
+    def __post_init__(self) -> None:
+        require(self.gain_linear > 0, "labels.gain_linear", "must be > 0")
+        require(self.gain_yaw > 0, "labels.gain_yaw", "must be > 0")
+
+
+@dataclass
+class BudgetConfig:
+    """How much robot time and compute a run may spend."""
+
+    name: str = MISSING
+    trajectories_per_stage: int = 60
+    epochs: int = 20
+    batch_size: int = 64
+    eval_episodes: int = 20
+    # Caps every test episode's control steps below the task's own limit (null: no cap).
+    max_episode_steps: Optional[int] = None
+
+    def __post_init__(self) -> None:
+        require(self.trajectories_per_stage > 0, "budget.trajectories_per_stage", "must be > 0")
+        require(self.epochs > 0, "budget.epochs", "must be > 0")
+        require(self.batch_size > 0, "budget.batch_size", "must be > 0")
+        require(self.eval_episodes > 0, "budget.eval_episodes", "must be > 0")
+        require(self.max_episode_steps is None or self.max_episode_steps > 0,
+                 "budget.max_episode_steps", "must be > 0 or null")
+
+
+@dataclass
+class LoggerConfig:
+    """Where metrics go: a Lightning logger class and its arguments (``_target_: null``: none).
+
+    The run directory is passed as ``save_dir``; nothing is ever sent over the network.
+    """
+
+    _target_: Optional[str] = None
+    name: str = MISSING
+    kwargs: Dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class LightingConfig:
+    """Test-time lighting. ``moved``: the key light comes from ``azimuth_deg`` (about z, from
+    +x) at ``elevation_deg`` above the table, its diffuse scaled by ``brightness``, the
+    headlight by ``headlight``. Training always uses the scene's own lighting."""
+
+    moved: bool = False
+    azimuth_deg: float = 200.0
+    elevation_deg: float = 35.0
+    brightness: float = 1.6
+    headlight: float = 0.6
+
+    def __post_init__(self) -> None:
+        require(0 < self.elevation_deg <= 90, "eval.lighting.elevation_deg", "must be in (0, 90]")
+        require(self.brightness >= 0, "eval.lighting.brightness", "must be >= 0")
+        require(self.headlight >= 0, "eval.lighting.headlight", "must be >= 0")
+
+
+@dataclass
+class EvalConfig:
+    """Test-time settings: how many configurations, drawn from which seed, and perturbations
+    that training never sees (srlab/sim/perturb.py): distractor objects, moved lighting, and a
+    disturbance that undoes one completed stage per episode."""
+
+    episodes: int = 20
+    seed: int = 1000
+    videos: int = 2
+    distractors: int = 0
+    lighting: LightingConfig = field(default_factory=LightingConfig)
+    disturbance: bool = False
+    # Diagnosis only: learned parts of the test-time controller replaced by the simulator's
+    # truth, any of stage, reach, reached (srlab/evaluation/attribution.py).
+    oracle: List[str] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        bad = [p for p in self.oracle if p not in ORACLE_PARTS]
+        require(not bad and len(set(self.oracle)) == len(self.oracle), "eval.oracle",
+                 f"a list of distinct parts among {', '.join(ORACLE_PARTS)}, got {list(self.oracle)}")
+        require(self.episodes > 0, "eval.episodes", f"must be > 0, got {self.episodes}")
+        require(self.seed >= 0, "eval.seed", "must be >= 0")
+        require(self.videos >= 0, "eval.videos", "must be >= 0")
+        require(0 <= self.distractors <= 12, "eval.distractors",
+                 f"must be in [0, 12], got {self.distractors}")
+
+
+@dataclass
+class Config:
+    """The whole run. ``seed`` derives every random draw except the test set (``eval.seed``)."""
+
+    seed: int = 0
+    phase: str = "all"
+    # A finished run directory whose demo and collected data this run trains on instead of
+    # collecting its own (its task, robot, collector, labels, seed and trajectory budget must
+    # be this run's): network and head ablations without repeating the collection.
+    data_from: Optional[str] = None
+    task: Any = MISSING
+    robot: Any = MISSING
+    budget: Any = MISSING
+    collector: Any = MISSING
+    network: Any = MISSING
+    head: Any = MISSING
+    logger: Any = MISSING
+    labels: LabelConfig = field(default_factory=LabelConfig)
+    eval: EvalConfig = field(default_factory=EvalConfig)
+
+    def __post_init__(self) -> None:
+        require(self.phase in PHASES, "phase", f"unknown phase '{self.phase}'; one of {', '.join(PHASES)}")
+        require(self.seed >= 0, "seed", "must be >= 0")
+        if self.data_from is not None:
+            # (absolute, so that the run's record names it the same from any directory)
+            self.data_from = str(Path(self.data_from).expanduser().resolve())
