@@ -8,6 +8,8 @@
 #   head:      what the reaching nets output: pose_log (default) | pose | velocity (the paper)
 #   budget:    how much robot time and compute to spend: smoke | default | paper
 #   logger:    where metrics go: wandb (offline) | csv | none
+#   experiment: a results table's runs, stated as deltas and a sweep (conf/experiment/*.yaml;
+#              python -m srlab -m experiment=<name>); null: none
 defaults:
   - base_config
   - task: cup
@@ -17,9 +19,11 @@ defaults:
   - head: pose_log
   - budget: default
   - logger: wandb
+  - _self_
+  # (after _self_: an experiment's values replace the ones below)
+  - experiment: null
   # Multiruns (-m) run two jobs at a time, one per core of a laptop (n_jobs below).
   - override hydra/launcher: joblib
-  - _self_
 
 # Every random draw of a run derives from this seed, except the test set (eval.seed).
 seed: 0

@@ -7,7 +7,8 @@ from srlab.sim.build import make_robot, make_task
 
 from conftest import run_srlab
 
-GROUPS = sorted(p.name for p in CONF_DIR.iterdir() if p.is_dir())
+# (experiments set keys across groups: tests/test_experiments.py)
+GROUPS = sorted(p.name for p in CONF_DIR.iterdir() if p.is_dir() and p.name != "experiment")
 OPTIONS = [(g, o) for g in GROUPS for o in group_options(g)]
 
 

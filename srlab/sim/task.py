@@ -66,6 +66,31 @@ class Stage:
     interaction: tuple[Segment, ...]
 
 
+def grasp_and_lift(name: str, reference: str, bottleneck_offset, descend: float, lift: float,
+                   descend_speed: float = Move.speed, grip_duration: float = Grip.duration,
+                   lift_speed: float = Move.speed) -> Stage:
+    """The common first half of a pick-and-place: from the bottleneck (``bottleneck_offset`` in
+    ``reference``'s frame) go straight down by ``descend`` (m), close the fingers, lift by
+    ``lift`` (m)."""
+    return Stage(name, reference, bottleneck_offset, (
+        Move((0, 0, -descend, 0), speed=descend_speed),
+        Grip(close=True, duration=grip_duration),
+        Move((0, 0, lift, 0), speed=lift_speed),
+    ))
+
+
+def place_and_release(name: str, reference: str, bottleneck_offset, descend: float,
+                      rise: float, descend_speed: float = 0.03, release_duration: float = 0.5,
+                      rise_speed: float = Move.speed) -> Stage:
+    """The common second half: from the bottleneck above the support go down by ``descend``
+    (m), slowly, open the fingers and rise by ``rise`` (m) clear of what was placed."""
+    return Stage(name, reference, bottleneck_offset, (
+        Move((0, 0, -descend, 0), speed=descend_speed),
+        Grip(close=False, duration=release_duration),
+        Move((0, 0, rise, 0), speed=rise_speed),
+    ))
+
+
 def segments_to_actions(segments: Sequence[Segment], dt: float, grip: float,
                         max_yaw_rate: float) -> np.ndarray:
     """Per-control-step actions (T, 5), gripper frame, that execute ``segments``.
@@ -98,6 +123,12 @@ class Task(ABC):
     def __init__(self, cfg: TaskConfig):
         self.cfg = cfg
         self.name = cfg.name
+
+    @staticmethod
+    def lifted(sim, body: str, origin_height: float, clearance: float = 0.02) -> bool:
+        """``body`` is held, its lowest point ``clearance`` (m) above the table; ``origin_height``
+        is its origin's height above that point (the object standing: its resting height)."""
+        return sim.holding(body) and sim.body_pose(body)[2] - origin_height > clearance
 
     @property
     def scene_xml(self) -> Path:

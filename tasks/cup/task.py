@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from srlab.sim.geometry import tilt_from_quat
-from srlab.sim.task import Grip, Move, PlacedObject, Stage, Task
+from srlab.sim.task import PlacedObject, Task, grasp_and_lift, place_and_release
 
 CUP_HALF_HEIGHT = 0.04
 CUP_RADIUS = 0.025
@@ -23,17 +23,10 @@ class CupTask(Task):
     def stages(self):
         return (
             # TCP 4 cm above the rim, fingers across the cup, the handle pointing forward.
-            Stage("grasp_cup", "cup", (0.0, 0.0, 0.08, 0.0), (
-                Move((0, 0, -0.075, 0)),
-                Grip(close=True),
-                Move((0, 0, 0.10, 0)),
-            )),
+            grasp_and_lift("grasp_cup", "cup", (0.0, 0.0, 0.08, 0.0), descend=0.075, lift=0.10),
             # The held cup's base 3 cm above the plate, centred on it.
-            Stage("place_on_plate", "plate", (0.0, 0.0, 0.08, 0.0), (
-                Move((0, 0, -0.028, 0), speed=0.03),
-                Grip(close=False, duration=0.5),
-                Move((0, 0, 0.08, 0)),
-            )),
+            place_and_release("place_on_plate", "plate", (0.0, 0.0, 0.08, 0.0), descend=0.028,
+                              rise=0.08),
         )
 
     def progress(self, sim) -> int:
@@ -45,5 +38,4 @@ class CupTask(Task):
                     and not sim.touching_gripper("cup"))
         if on_plate:
             return 2
-        lifted = sim.holding("cup") and base > 0.02
-        return 1 if lifted else 0
+        return 1 if self.lifted(sim, "cup", CUP_HALF_HEIGHT) else 0

@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from srlab.sim.geometry import relative, tilt_from_quat, wrap_angle
-from srlab.sim.task import Grip, Move, PlacedObject, Stage, Task
+from srlab.sim.task import Grip, Move, PlacedObject, Stage, Task, grasp_and_lift
 
 # Knife frame (origin mid-length, on the table; +x toward the blade tip).
 GRASP_X = -0.023  # handle point above the centre of mass, where the fingers close
@@ -40,11 +40,8 @@ class CutTask(Task):
         tcp_over_edge = GRASP_Z - BLADE_EDGE_Z
         return (
             # TCP 4 cm above the grasp point, fingers across the handle.
-            Stage("grasp_knife", "knife", (GRASP_X, 0.0, GRASP_Z + 0.04, 0.0), (
-                Move((0, 0, -0.04, 0)),
-                Grip(close=True),
-                Move((0, 0, 0.08, 0)),
-            )),
+            grasp_and_lift("grasp_knife", "knife", (GRASP_X, 0.0, GRASP_Z + 0.04, 0.0),
+                           descend=0.04, lift=0.08),
             # The blade's edge 2.5 cm above the vegetable, its middle over the slot's middle,
             # the knife along the slot; lower it through the slot and hold it there.
             Stage("cut_vegetable", "vegetable",
@@ -77,5 +74,4 @@ class CutTask(Task):
         if held and self.blade_in_slot(sim):
             return 2
         # Held with its foot off the table (a blade stuck on the vegetable still counts).
-        lifted = held and sim.body_pose("knife")[2] > 0.005
-        return 1 if lifted else 0
+        return 1 if self.lifted(sim, "knife", 0.0, clearance=0.005) else 0

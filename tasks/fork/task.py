@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from srlab.sim.geometry import relative, tilt_from_quat
-from srlab.sim.task import Grip, Move, PlacedObject, Stage, Task
+from srlab.sim.task import PlacedObject, Task, grasp_and_lift, place_and_release
 
 FORK_HALF_HEIGHT = 0.008  # the handle's; the body origin is at its mid-height
 GRASP_ABOVE_ORIGIN = 0.005  # TCP height above the fork's origin when it holds the fork
@@ -32,17 +32,11 @@ class ForkTask(Task):
         release_z = SEATED_Z + RELEASE_GAP + GRASP_ABOVE_ORIGIN  # TCP, holder frame
         return (
             # TCP 4.5 cm above the grasp, jaw across the handle, gripper +x along the tines.
-            Stage("grasp_fork", "fork", (0.0, 0.0, GRASP_ABOVE_ORIGIN + APPROACH, 0.0), (
-                Move((0, 0, -APPROACH, 0)),
-                Grip(close=True),
-                Move((0, 0, 0.10, 0)),
-            )),
+            grasp_and_lift("grasp_fork", "fork", (0.0, 0.0, GRASP_ABOVE_ORIGIN + APPROACH, 0.0),
+                           descend=APPROACH, lift=0.10),
             # The held fork's bottom 4.5 cm above its seat, square to the pocket.
-            Stage("into_holder", "holder", (0.0, 0.0, release_z + APPROACH, 0.0), (
-                Move((0, 0, -APPROACH, 0), speed=0.03),
-                Grip(close=False, duration=0.5),
-                Move((0, 0, 0.08, 0)),
-            )),
+            place_and_release("into_holder", "holder", (0.0, 0.0, release_z + APPROACH, 0.0),
+                              descend=APPROACH, rise=0.08),
         )
 
     def in_holder(self, sim) -> bool:
@@ -58,5 +52,4 @@ class ForkTask(Task):
     def progress(self, sim) -> int:
         if self.in_holder(sim):
             return 2
-        lifted = sim.holding("fork") and sim.body_pose("fork")[2] - FORK_HALF_HEIGHT > 0.02
-        return 1 if lifted else 0
+        return 1 if self.lifted(sim, "fork", FORK_HALF_HEIGHT) else 0

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 
 from srlab.sim.geometry import tilt_from_quat
-from srlab.sim.task import Move, Grip, PlacedObject, Stage, Task
+from srlab.sim.task import Move, PlacedObject, Stage, Task, grasp_and_lift
 
 # Hammer frame (origin on the table under the grasp point; +x toward the head).
 GRASP_Z = 0.03  # TCP height at the grasp: the handle's mid height
@@ -33,11 +33,8 @@ class HammerTask(Task):
     def stages(self):
         return (
             # TCP 4 cm above the handle over the centre of mass, fingers across the handle.
-            Stage("grasp_hammer", "hammer", (0.0, 0.0, GRASP_Z + 0.04, 0.0), (
-                Move((0, 0, -0.04, 0)),
-                Grip(close=True),
-                Move((0, 0, 0.08, 0)),
-            )),
+            grasp_and_lift("grasp_hammer", "hammer", (0.0, 0.0, GRASP_Z + 0.04, 0.0), descend=0.04,
+                           lift=0.08),
             # The head's face 3 cm above the button, its axis over the button's; strike at the
             # speed limit and come back up.
             Stage("strike_button", "button_base",

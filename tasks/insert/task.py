@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from srlab.sim.geometry import relative, tilt_from_quat
-from srlab.sim.task import Grip, Move, PlacedObject, Stage, Task
+from srlab.sim.task import PlacedObject, Task, grasp_and_lift, place_and_release
 
 PEG_HALF_HEIGHT = 0.04
 # TCP above the peg's centre when it holds it: the pads reach 2 mm below the centre of mass,
@@ -37,17 +37,11 @@ class InsertTask(Task):
         release_z = SEATED_Z + RELEASE_GAP + GRASP_ABOVE_ORIGIN
         return (
             # TCP 5 cm above the grasp, the jaw across the peg, gripper +x through the key.
-            Stage("grasp_peg", "peg", (0.0, 0.0, GRASP_ABOVE_ORIGIN + APPROACH, 0.0), (
-                Move((0, 0, -APPROACH, 0)),
-                Grip(close=True),
-                Move((0, 0, 0.10, 0)),
-            )),
+            grasp_and_lift("grasp_peg", "peg", (0.0, 0.0, GRASP_ABOVE_ORIGIN + APPROACH, 0.0),
+                           descend=APPROACH, lift=0.10),
             # The held peg's end 3 cm above the hole, key over the notch; push it straight in.
-            Stage("insert_peg", "block", (0.0, 0.0, entry_z, 0.0), (
-                Move((0, 0, release_z - entry_z, 0), speed=0.02),
-                Grip(close=False, duration=0.5),
-                Move((0, 0, 0.08, 0)),
-            )),
+            place_and_release("insert_peg", "block", (0.0, 0.0, entry_z, 0.0),
+                              descend=entry_z - release_z, rise=0.08, descend_speed=0.02),
         )
 
     def seated(self, sim) -> bool:
@@ -63,5 +57,4 @@ class InsertTask(Task):
     def progress(self, sim) -> int:
         if self.seated(sim):
             return 2
-        lifted = sim.holding("peg") and sim.body_pose("peg")[2] - PEG_HALF_HEIGHT > 0.02
-        return 1 if lifted else 0
+        return 1 if self.lifted(sim, "peg", PEG_HALF_HEIGHT) else 0

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from srlab.sim.geometry import tilt_from_quat
-from srlab.sim.task import Grip, Move, PlacedObject, Stage, Task
+from srlab.sim.task import PlacedObject, Task, grasp_and_lift, place_and_release
 
 PAN_RADIUS = 0.05
 PAN_BASE_HALF = 0.002  # the origin is the base's centre: 2 mm above the table at rest
@@ -39,20 +39,15 @@ class PanTask(Task):
         return (
             # TCP 5 cm above the handle, 1 cm inside its middle, fingers across it, the gripper facing
             # the pan (its x along the handle towards the pan; the camera behind, outside).
-            Stage("grasp_pan", "pan", (GRASP_X, 0.0, HANDLE_Z + APPROACH, math.pi), (
-                Move((0, 0, -APPROACH, 0), speed=0.04),
-                Grip(close=True, duration=0.8),
-                Move((0, 0, 0.08, 0), speed=0.04),
-            )),
+            grasp_and_lift("grasp_pan", "pan", (GRASP_X, 0.0, HANDLE_Z + APPROACH, math.pi),
+                           descend=APPROACH, lift=0.08, descend_speed=0.04, grip_duration=0.8,
+                           lift_speed=0.04),
             # The held pan centred over the burner, its handle along the burner's +x (away
             # mark), its base 3 cm above the burner; lower to 2 mm, let go.
-            Stage("place_on_burner", "burner",
-                  (GRASP_X, 0.0, BURNER_HALF + PLACE_CLEARANCE + PAN_BASE_HALF + HANDLE_Z,
-                   math.pi), (
-                Move((0, 0, -PLACE_CLEARANCE + 0.002, 0), speed=0.03),
-                Grip(close=False, duration=0.5),
-                Move((0, 0, 0.08, 0), speed=0.05),
-            )),
+            place_and_release(
+                "place_on_burner", "burner",
+                (GRASP_X, 0.0, BURNER_HALF + PLACE_CLEARANCE + PAN_BASE_HALF + HANDLE_Z, math.pi),
+                descend=PLACE_CLEARANCE - 0.002, rise=0.08),
         )
 
     def progress(self, sim) -> int:
@@ -63,5 +58,5 @@ class PanTask(Task):
                      and not sim.touching_gripper("pan"))
         if on_burner:
             return 2
-        lifted = level and sim.holding("pan") and pan[2] - PAN_BASE_HALF > 0.02
+        lifted = level and self.lifted(sim, "pan", PAN_BASE_HALF)
         return 1 if lifted else 0

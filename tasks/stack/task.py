@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from srlab.sim.geometry import relative, tilt_from_quat
-from srlab.sim.task import Grip, Move, PlacedObject, Stage, Task
+from srlab.sim.task import PlacedObject, Stage, Task, grasp_and_lift, place_and_release
 
 HALF = 0.02  # cube half size
 PAD_HALF, PAD_TOP = 0.045, 0.005
@@ -18,21 +18,14 @@ PLACE_CLEARANCE = 0.05  # held cube base above its support at the place bottlene
 
 def _grasp(name: str, cube: str) -> Stage:
     # TCP 4 cm above the cube's top, fingers across two faces; grasp at the cube's centre.
-    return Stage(name, cube, (0.0, 0.0, 0.06, 0.0), (
-        Move((0, 0, -0.06, 0)),
-        Grip(close=True),
-        Move((0, 0, 0.08, 0)),
-    ))
+    return grasp_and_lift(name, cube, (0.0, 0.0, 0.06, 0.0), descend=0.06, lift=0.08)
 
 
 def _place(name: str, support: str, height: float) -> Stage:
     # The held cube's base 5 cm above the support's top, clear of the other cube (4 cm tall)
     # on the way in; lower it to 2 mm and let go.
-    return Stage(name, support, (0.0, 0.0, height, 0.0), (
-        Move((0, 0, -PLACE_CLEARANCE + 0.002, 0), speed=0.04),
-        Grip(close=False, duration=0.5),
-        Move((0, 0, 0.06, 0)),
-    ))
+    return place_and_release(name, support, (0.0, 0.0, height, 0.0),
+                             descend=PLACE_CLEARANCE - 0.002, rise=0.06, descend_speed=0.04)
 
 
 class StackTask(Task):
@@ -65,11 +58,7 @@ class StackTask(Task):
         if a_on_pad:
             if self.num_stages > 2 and self._on(sim, "cube_b", "cube_a", HALF, 0.015):
                 return 4
-            if self.num_stages > 2 and self._lifted(sim, "cube_b"):
+            if self.num_stages > 2 and self.lifted(sim, "cube_b", HALF):
                 return 3
             return min(2, self.num_stages)
-        return 1 if self._lifted(sim, "cube_a") else 0
-
-    @staticmethod
-    def _lifted(sim, cube: str) -> bool:
-        return sim.holding(cube) and sim.body_pose(cube)[2] - HALF > 0.02
+        return 1 if self.lifted(sim, "cube_a", HALF) else 0

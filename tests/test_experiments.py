@@ -1,0 +1,65 @@
+"""The ``experiment`` group: every file composes, every job of its sweep composes, and one job
+of each runs on the smoke budget through the multirun path a user takes."""
+
+import json
+
+import pytest
+from omegaconf import OmegaConf
+
+from srlab.config import CONF_DIR, compose_config, group_options, validate
+
+from conftest import SMOKE_RUN, run_srlab
+
+EXPERIMENTS = group_options("experiment")
+# One job of each sweep: the command line names it, and Hydra's sweeper lets a key given there
+# replace the experiment's own list.
+ONE_JOB = {
+    "self_replay_table": ("task=cup", "collector=random", "seed=0"),
+    "stack_stages": ("task.stages=1", "seed=0"),
+    "oracle_check": ("task=cup",),
+}
+# What each experiment itself sets, beyond the defaults (checked in its smoke job's record).
+SETS = {"self_replay_table": {}, "stack_stages": {"task.name": "stack"},
+        "oracle_check": {"phase": "oracle", "method": "oracle"}}
+
+
+def _sweep(name: str) -> dict[str, list[str]]:
+    params = OmegaConf.load(CONF_DIR / "experiment" / f"{name}.yaml").hydra.sweeper.params
+    return {str(k): str(v).split(",") for k, v in params.items()}
+
+
+def test_every_experiment_has_a_smoke_job():
+    assert EXPERIMENTS and sorted(ONE_JOB) == sorted(SETS) == EXPERIMENTS
+
+
+@pytest.mark.parametrize("name", EXPERIMENTS)
+def test_every_job_of_every_experiment_composes(name):
+    base = validate(compose_config([f"experiment={name}"]))
+    assert base.eval.seed == 1000  # the report set, never the development one
+    for key, values in _sweep(name).items():
+        for value in values:
+            validate(compose_config([f"experiment={name}", f"{key}={value}"]))
+
+
+@pytest.mark.parametrize("name", EXPERIMENTS)
+def test_one_job_of_each_experiment_runs_on_the_smoke_budget(name, tmp_path):
+    result = run_srlab("-m", f"experiment={name}", *SMOKE_RUN, "eval.episodes=2",
+                       f"hydra.sweep.dir={tmp_path}", *ONE_JOB[name])
+    assert result.returncode == 0, result.stderr[-2000:]
+    jobs = [p for p in tmp_path.iterdir() if p.is_dir() and (p / "results.json").exists()]
+    assert len(jobs) == 1
+    record = json.loads((jobs[0] / "results.json").read_text())
+    assert f"experiment={name}" in record["overrides"]
+    assert record["config"]["eval"]["seed"] == 1000
+    for override in ONE_JOB[name]:
+        key, value = override.split("=")
+        node = record["config"]
+        for part in key.split("."):
+            node = node[part]
+        assert str(node["name"] if isinstance(node, dict) else node) == value  # a group: its name
+    for key, value in SETS[name].items():
+        node = record if key == "method" else record["config"]
+        for part in key.split("."):
+            node = node[part]
+        assert node == value, key
+    assert (tmp_path / "summary.md").exists()
