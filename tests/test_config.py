@@ -35,6 +35,7 @@ def test_every_option_composes_and_instantiates(group, option):
     ("phase=train_everything", "phase"),
     ("task.keypoints=2", "task.keypoints"),
     ("collector.yaw_distribution=normal", "collector.yaw_distribution"),
+    ("collector.near_flip_share=1.5", "collector.near_flip_share"),
 ])
 def test_bad_values_fail_at_compose_time_naming_the_key(override, key):
     with pytest.raises(ConfigError, match=rf"^{key}:"):

@@ -173,6 +173,21 @@ def test_far_starts_turn_as_the_yaw_distribution_says(world, distribution, share
     assert abs(np.mean(turn < 60) - share_inside_half) < 0.04
 
 
+@pytest.mark.parametrize("share", [0.0, 0.25])
+def test_a_share_of_near_starts_is_turned_round(world, share):
+    cfg, task, robot = world("task=fork", "collector=random", "collector.near_fraction=1",
+                             f"collector.near_flip_share={share}")
+    demo = ScriptedOperator(task, robot).demonstrate(task.sample_placement(demo_rng(0)), 0)
+    collector = RandomCollector(cfg.collector, cfg.labels, task, robot, demo, None, 1, 0)
+    bottleneck = demo.bottleneck_poses[0]
+    starts = np.array([collector.sample_start(0, k) for k in range(1000)])
+    turn = np.degrees(np.abs(wrap_angle(starts[:, 3] - bottleneck[3])))
+    # fork's near starts turn by up to 20 degrees, the turned-round ones by 160 or more
+    assert np.all((turn <= 20) | (turn >= 160))
+    assert abs(np.mean(turn >= 160) - share) < 0.04
+    np.testing.assert_array_less(np.abs(starts[:, :2] - bottleneck[:2]), cfg.collector.near_xy + 1e-9)
+
+
 def test_the_first_returns_of_a_stage_start_where_the_last_interaction_left_the_gripper(world, tmp_path):
     cfg, task, robot = world("task=cup", "collector=random", "collector.interaction_end_starts=2")
     demo = ScriptedOperator(task, robot).demonstrate(task.sample_placement(demo_rng(0)), 0)

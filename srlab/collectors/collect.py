@@ -121,6 +121,10 @@ class RandomCollector:
         else:
             spread = rng.uniform(-0.5, 0.5)
         yaw = bottleneck[3] + spread * math.radians(yaw_range)
+        if not far and cfg.near_flip_share and rng.random() < cfg.near_flip_share:
+            # Beside the bottleneck turned by a half turn: what a reach that would arrive
+            # flipped sees, labelled with its true yaw (references that look alike turned round).
+            yaw += math.pi
         pose = np.array([*xy, z, wrap_angle(yaw)])
         pose[:3] = np.clip(pose[:3], low, high)
         return pose

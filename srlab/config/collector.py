@@ -41,6 +41,10 @@ class CollectorConfig:
     # nets to climb back after an overshoot.
     near_z_below: float = 0.0
     near_yaw_deg: Optional[float] = None  # full range; null: the task's task.near_yaw_deg
+    # This share of the near starts turned by a further half turn (0: none, as before): the view
+    # beside the bottleneck of a reach that arrives turned round, which the near range never
+    # shows (insert's hole block and fork's holder change 10 and 45 pixels when turned round).
+    near_flip_share: float = 0.0
     # The first this many returns of every stage after the first start where the previous
     # stage's replayed interaction left the gripper (the first exactly there, the others
     # within half the near box): the state a test episode begins the stage in.
@@ -80,6 +84,7 @@ class CollectorConfig:
                  "near-start ranges must be >= 0")
         require(self.near_yaw_deg is None or 0 <= self.near_yaw_deg <= 360,
                  "collector.near_yaw_deg", "must be in [0, 360] or null")
+        require(0 <= self.near_flip_share <= 1, "collector.near_flip_share", "must be in [0, 1]")
         require(0 <= self.near_z_below <= 0.03, "collector.near_z_below", "must be in [0, 0.03] m")
         require(self.interaction_end_starts >= 0, "collector.interaction_end_starts",
                  "must be >= 0")
