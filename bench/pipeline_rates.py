@@ -25,7 +25,7 @@ from srlab.collectors.collect import RandomCollector
 from srlab.config import compose_config, validate
 from srlab.data.dataset import TrajectoryStore
 from srlab.demonstration.operator import ScriptedOperator
-from srlab.evaluation.controller import SelfReplayController
+from srlab.methods.controller import SelfReplayController
 from srlab.learning.labels import velocity_limits
 from srlab.learning.train import build_module
 from srlab.seeding import demo_rng, eval_rng

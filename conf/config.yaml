@@ -3,6 +3,7 @@
 # defaults, in order:
 #   task:      which task (conf/task/*.yaml; scenes under tasks/)
 #   robot:     the robot backend (conf/robot/*.yaml)
+#   method:    what is collected, trained and run at test time: self_replay (the paper)
 #   collector: how the robot collects its own data: random | active (Self-Replay)
 #   network:   the DSAE networks and their training: dsae (per net, the paper) | dsae_shared
 #   head:      what the reaching nets output: pose_log (default) | pose | velocity (the paper)
@@ -14,6 +15,7 @@ defaults:
   - base_config
   - task: cup
   - robot: mujoco_gripper
+  - method: self_replay
   - collector: active
   - network: dsae
   - head: pose_log

@@ -18,7 +18,8 @@ from pathlib import Path
 import srlab  # noqa: F401  (chooses the EGL backend before mujoco loads)
 import numpy as np
 
-from srlab.app import load_trained_run, make_controller
+from srlab.app import load_trained_run
+from srlab.methods.self_replay import make_controller
 from srlab.seeding import eval_rng
 from srlab.sim.geometry import pose_error
 

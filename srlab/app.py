@@ -21,24 +21,21 @@ import subprocess
 import time
 from pathlib import Path
 
-from hydra.utils import get_class
 from tqdm.auto import tqdm
-from tqdm.contrib.logging import logging_redirect_tqdm
 
-from srlab.config import Config, NetworkConfig, compose_config, validate
-from srlab.data.dataset import TrajectoryStore
+from srlab.config import Config, ConfigError, NetworkConfig, compose_config, validate
 from srlab.demonstration.demo import Demo
 from srlab.demonstration.operator import DemoFailed, ScriptedOperator
 from srlab.demonstration.oracle import run_oracle
-from srlab.evaluation.attribution import OracleParts, failure_counts
-from srlab.evaluation.controller import SelfReplayController
+from srlab.evaluation.attribution import failure_counts
 from srlab.evaluation.evaluate import evaluate
 from srlab.evaluation.paper import paper_success
+from srlab.evaluation.summary import method_label
 from srlab.evaluation.results import (
     PendingEvaluation, disturbance_summary, now, read_results, summarize, write_results,
 )
-from srlab.learning.labels import velocity_limits
-from srlab.learning.train import POLICY_FILE, load_policy, make_logger, train
+from srlab.learning.train import POLICY_FILE, load_policy, make_logger
+from srlab.methods.method import make_method
 from srlab.run_dir import (
     DATA_FACTS, DEMO_FILE, check_fits_run, check_inputs, config_dict, data_source, flat,
     is_test_time, load_demo, recorded_config,
@@ -51,7 +48,7 @@ log = logging.getLogger("srlab")
 PHASE_ORDER = ("demo", "collect", "train", "eval")
 
 def method_name(cfg: Config) -> str:
-    return "oracle" if cfg.phase == "oracle" else f"self_replay_{cfg.collector.name}"
+    return "oracle" if cfg.phase == "oracle" else make_method(cfg).key(cfg)
 
 
 def code_version() -> str:
@@ -118,44 +115,6 @@ def load_trained_run(run_dir: Path, overrides: list[str]):
     return cfg, task, robot, demo, load_policy(cfg, Path(run_dir))
 
 
-def phase_collect(cfg: Config, task, robot, run_dir: Path, demo: Demo) -> dict:
-    store = TrajectoryStore(run_dir / "dataset")
-    collector = get_class(cfg.collector._target_).from_config(cfg, task, robot, demo, store)
-    # (disable=None: bars only on a terminal, where log lines go above the bar; a log file
-    # gets the log lines alone)
-    with logging_redirect_tqdm(), tqdm(desc=f"collect {task.name} ({cfg.collector.name})",
-                                       unit="traj", dynamic_ncols=True, disable=None) as bar:
-        summary = collector.run(progress_bar=bar)
-    frames = sum(s["frames"] for s in summary["sizes"].values())
-    log.info("collected %d frames in %.0f s of robot time; fingerprint %s", frames,
-             summary["robot_time_s"], summary["fingerprint"][:12])
-    return {"collection": {**summary, "frames": frames, "collector": cfg.collector.name,
-                           "trajectories_per_stage": cfg.budget.trajectories_per_stage},
-            "dataset_fingerprint": summary["fingerprint"],
-            "dataset_size_per_stage": {j: s["frames"] for j, s in summary["sizes"].items()},
-            "robot_time_collecting_s": summary["robot_time_s"]}
-
-
-def phase_train(cfg: Config, task, run_dir: Path, logger) -> dict:
-    return {"training": train(cfg, run_dir, task.num_stages, logger)}
-
-
-def reached_threshold(cfg: Config) -> float:
-    """r_j's firing threshold: ``network.reached_threshold``, or the head's default."""
-    if cfg.network.reached_threshold is not None:
-        return cfg.network.reached_threshold
-    return cfg.head.reached_threshold
-
-
-def make_controller(cfg: Config, policy, demo: Demo) -> SelfReplayController:
-    agreement = cfg.network.reached_agreement * cfg.task.reached_position
-    return SelfReplayController(
-        policy, demo, velocity_limits(cfg.robot.max_linear_speed, cfg.robot.max_yaw_rate),
-        reached_threshold(cfg), agreement or None, cfg.labels.gain_linear,
-        cfg.network.stage_gate, cfg.network.reached_frames, cfg.network.height,
-        cfg.network.stage_back_steps)
-
-
 def eval_robot(cfg: Config, task, robot):
     """The evaluation's robot and perturbations: ``robot`` itself when the eval config has
     none, else a separate one whose scene holds the distractors (closed by the caller)."""
@@ -192,18 +151,13 @@ def phase_eval(cfg: Config, task, robot, run_dir: Path, demo: Demo, logger, reco
                pending: PendingEvaluation) -> dict:
     """Evaluate the trained networks; returns the evaluation's record (videos are written to
     ``pending``)."""
-    policy = load_policy(cfg, run_dir)
-    controller = make_controller(cfg, policy, demo)
     robot, perturbations = eval_robot(cfg, task, robot)
-    if cfg.eval.oracle:
-        controller = OracleParts(controller, cfg.eval.oracle, task, robot, cfg.labels,
-                                 velocity_limits(cfg.robot.max_linear_speed,
-                                                 cfg.robot.max_yaw_rate))
+    policy = make_method(cfg).policy(cfg, task, robot, run_dir, demo)
     max_steps = min(cfg.task.max_episode_steps, cfg.budget.max_episode_steps or 10**9)
     with tqdm(total=cfg.eval.episodes, desc=f"eval {task.name}", unit="episode",
               dynamic_ncols=True, disable=None) as bar:
         try:
-            records = evaluate(task, robot, controller, cfg.eval.episodes, cfg.eval.seed,
+            records = evaluate(task, robot, policy, demo, cfg.eval.episodes, cfg.eval.seed,
                                max_steps, pending.video_dir, cfg.eval.videos, bar, perturbations)
         finally:
             if perturbations is not None:
@@ -251,7 +205,32 @@ def run_header(cfg: Config, overrides: list[str]) -> dict:
     return {"task": cfg.task.name, "method": method_name(cfg), "collector": cfg.collector.name,
             "network": cfg.network.name, "head": cfg.head.name, "seed": cfg.seed,
             "budget": cfg.budget.name, "overrides": list(overrides), "config": config_dict(cfg),
-            "created": now(), "code_version": code_version()}
+            "created": now(), "code_version": code_version(), "versions": library_versions()}
+
+
+def library_versions() -> dict:
+    """The versions of what shapes the numbers (MuJoCo's physics and rendering above all), so
+    that runs made under different installs can be told apart."""
+    import platform
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {"python": platform.python_version()}
+    for name in ("mujoco", "torch", "lightning", "numpy"):
+        try:
+            out[name] = version(name)
+        except PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def method_phases(cfg: Config) -> tuple[str, ...]:
+    """The phases of the run's method, eval last; refuses a ``phase`` the method lacks."""
+    method = make_method(cfg)
+    has = (*method.phases, "eval")
+    if cfg.phase not in ("all", "oracle", *has):
+        raise ConfigError(f"phase: method {method.key(cfg)} has no {cfg.phase} phase "
+                          f"(it has {', '.join(has)})")
+    return has
 
 
 def phases_to_run(cfg: Config, run_dir: Path, record: dict) -> list[str]:
@@ -262,7 +241,8 @@ def phases_to_run(cfg: Config, run_dir: Path, record: dict) -> list[str]:
         return [cfg.phase]
     done = {"demo": (run_dir / DEMO_FILE).exists(), "collect": "collection" in record,
             "train": (run_dir / POLICY_FILE).exists(), "eval": "success_rate" in record}
-    wanted = PHASE_ORDER if cfg.phase == "all" else (cfg.phase,)
+    has = method_phases(cfg)
+    wanted = [p for p in PHASE_ORDER if p in has] if cfg.phase == "all" else (cfg.phase,)
     return [p for p in wanted if not done[p]]
 
 
@@ -274,6 +254,7 @@ def run(cfg: Config, run_dir: Path, overrides: list[str] | None = None) -> dict:
     overrides = list(overrides or [])
     record = read_results(run_dir)
     task = make_task(cfg.task)
+    method_phases(cfg)
     check_fits_run(cfg, record, run_dir)
     check_inputs(cfg, task, run_dir, record)
     source = data_source(cfg, record, run_dir)
@@ -298,9 +279,9 @@ def run(cfg: Config, run_dir: Path, overrides: list[str] | None = None) -> dict:
                 demo, part = record_demo(cfg, task, robot, run_dir)
             elif phase == "collect":
                 demo = demo or load_demo(task, run_dir)
-                part = phase_collect(cfg, task, robot, run_dir, demo)
+                part = make_method(cfg).collect(cfg, task, robot, run_dir, demo)
             elif phase == "train":
-                part = phase_train(cfg, task, run_dir, logger)
+                part = make_method(cfg).train(cfg, task, run_dir, logger)
             else:
                 demo = demo or (load_demo(task, run_dir) if phase == "eval" else
                                 _oracle_demo(cfg, task, robot, run_dir, header))
@@ -340,8 +321,8 @@ def _evaluate(cfg: Config, task, robot, run_dir: Path, demo: Demo, logger, recor
         else:
             result = phase_oracle(cfg, task, robot, demo)
         method = record.get("method", method_name(cfg))
-        paper = paper_success(record.get("collector", cfg.collector.name), task.name,
-                              demo.num_stages) if result["kind"] == "eval" else None
+        paper = paper_success(method, task.name, demo.num_stages) \
+            if result["kind"] == "eval" else None
         main = (result["clean"] and "success_rate" not in record
                 and (result["kind"] == "oracle") == (method == "oracle"))
         evaluation = {
@@ -358,7 +339,7 @@ def _evaluate(cfg: Config, task, robot, run_dir: Path, demo: Demo, logger, recor
         pending.discard()
         raise
     log.info("evaluation record: %s", run_dir / "evals" / eval_id)
-    shown = "oracle" if result["kind"] == "oracle" else record.get("collector", cfg.collector.name)
+    shown = "oracle" if result["kind"] == "oracle" else method_label(method)
     print_table(task.name, shown, result, paper, cfg.budget.name)
     if not main:
         return {"evaluation": eval_id}

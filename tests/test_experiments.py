@@ -17,10 +17,11 @@ ONE_JOB = {
     "self_replay_table": ("task=cup", "collector=random", "seed=0"),
     "stack_stages": ("task.stages=1", "seed=0"),
     "oracle_check": ("task=cup",),
+    "perturbations": ("task=cup", "eval.distractors=4", "eval.lighting.moved=false", "seed=0"),
 }
 # What each experiment itself sets, beyond the defaults (checked in its smoke job's record).
 SETS = {"self_replay_table": {}, "stack_stages": {"task.name": "stack"},
-        "oracle_check": {"phase": "oracle", "method": "oracle"}}
+        "oracle_check": {"phase": "oracle", "method": "oracle"}, "perturbations": {}}
 
 
 def _sweep(name: str) -> dict[str, list[str]]:
@@ -56,7 +57,8 @@ def test_one_job_of_each_experiment_runs_on_the_smoke_budget(name, tmp_path):
         node = record["config"]
         for part in key.split("."):
             node = node[part]
-        assert str(node["name"] if isinstance(node, dict) else node) == value  # a group: its name
+        shown = str(node["name"] if isinstance(node, dict) else node)  # a group: its name
+        assert shown.lower() == value.lower()  # (booleans: False for false)
     for key, value in SETS[name].items():
         node = record if key == "method" else record["config"]
         for part in key.split("."):

@@ -18,6 +18,7 @@ LAYERS = [
     {"srlab.learning"},
     {"srlab.collectors"},
     {"srlab.evaluation"},
+    {"srlab.methods"},
     {"srlab.tools"},
     {"srlab.run_dir", "srlab.app", "srlab.envs", "srlab.__main__"},
 ]

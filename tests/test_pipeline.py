@@ -7,6 +7,7 @@ import subprocess
 import sys
 import time
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -33,6 +34,7 @@ def test_smoke_main_job_writes_complete_results(tmp_path):
         assert key in r, key
     # The default collector is Active Self-Replay.
     assert r["task"] == "cup" and r["collector"] == "active" and r["episodes"] == 2
+    assert r["versions"]["mujoco"] == mujoco.__version__ and r["versions"]["torch"]
     assert set(r["wall_time_s"]) == {"demo", "collect", "train", "eval"}
     assert set(r["dataset_size_per_stage"]) == {"0", "1"}
     assert all(n > 0 for n in r["dataset_size_per_stage"].values())

@@ -4,13 +4,13 @@ and the scripted operator's demo; evaluation, perturbation and record tests shar
 import numpy as np
 
 from srlab.demonstration.operator import ScriptedOperator
-from srlab.evaluation.controller import Decision
+from srlab.methods.controller import Decision, StagedReplay
 from srlab.seeding import demo_rng
 from srlab.sim.geometry import world_to_gripper, wrap_angle
 
 
-class TrueBottleneckController:
-    """The controller interface of :class:`srlab.evaluation.controller.SelfReplayController`, from the
+class TrueBottleneckController(StagedReplay):
+    """The controller interface of :class:`srlab.methods.controller.SelfReplayController`, from the
     simulator's truth: the stage is what the scene shows done, the reaching command is the
     straight line at the limits to that stage's true bottleneck (as ``move_to`` drives; taken
     when the stage is first seen, and again after each replay), and the bottleneck is

@@ -3,5 +3,5 @@ defaults:
   - base_head
   - _self_
 
+_target_: srlab.learning.heads.VelocityHead
 name: velocity
-kind: velocity

@@ -9,17 +9,19 @@ from srlab.config.collector import ActiveCollectorConfig, CollectorConfig
 from srlab.config.compose import (
     check_known_keys, compose_config, group_options, register_configs, validate,
 )
-from srlab.config.network import HeadConfig, NetworkConfig
+from srlab.config.method import MethodConfig
+from srlab.config.network import HeadConfig, NetworkConfig, PoseHeadConfig
 from srlab.config.robot import RobotConfig
 from srlab.config.run import (
     BudgetConfig, Config, EvalConfig, LabelConfig, LightingConfig, LoggerConfig,
 )
-from srlab.config.task import PlacementConfig, StackTaskConfig, TaskConfig
+from srlab.config.task import PlacementConfig, TaskConfig
 
 __all__ = [
     "CONF_DIR", "HEIGHT_SOURCES", "ORACLE_PARTS", "PHASES", "REPO_ROOT", "TABLE_HALF_EXTENTS",
     "TASKS_DIR", "ActiveCollectorConfig", "BudgetConfig", "CollectorConfig", "Config",
     "ConfigError", "EvalConfig", "HeadConfig", "LabelConfig", "LightingConfig", "LoggerConfig",
-    "NetworkConfig", "PlacementConfig", "RobotConfig", "StackTaskConfig", "TaskConfig",
+    "MethodConfig", "NetworkConfig", "PlacementConfig", "PoseHeadConfig", "RobotConfig",
+    "TaskConfig",
     "check_known_keys", "compose_config", "group_options", "register_configs", "validate",
 ]

@@ -7,30 +7,37 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import importlib
 from typing import Optional
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 
-from srlab.config.base import CONF_DIR, ConfigError
+from srlab.config.base import CONF_DIR, TASKS_DIR, ConfigError
 from srlab.config.collector import ActiveCollectorConfig, CollectorConfig
-from srlab.config.network import HeadConfig, NetworkConfig
+from srlab.config.method import MethodConfig
+from srlab.config.network import HeadConfig, NetworkConfig, PoseHeadConfig
 from srlab.config.robot import RobotConfig
 from srlab.config.run import BudgetConfig, Config, LoggerConfig
-from srlab.config.task import StackTaskConfig, TaskConfig
+from srlab.config.task import TaskConfig
 
 
 def register_configs() -> None:
     cs = ConfigStore.instance()
     cs.store(name="base_config", node=Config)
     cs.store(group="task", name="base_task", node=TaskConfig)
-    cs.store(group="task", name="base_stack", node=StackTaskConfig)
+    # A task's own schema beside its task: tasks/<name>/config.py's SCHEMA, as base_<name>.
+    for path in sorted(TASKS_DIR.glob("*/config.py")):
+        module = importlib.import_module(f"tasks.{path.parent.name}.config")
+        cs.store(group="task", name=f"base_{path.parent.name}", node=module.SCHEMA)
     cs.store(group="robot", name="base_robot", node=RobotConfig)
     cs.store(group="budget", name="base_budget", node=BudgetConfig)
+    cs.store(group="method", name="base_method", node=MethodConfig)
     cs.store(group="collector", name="base_collector", node=CollectorConfig)
     cs.store(group="collector", name="base_active", node=ActiveCollectorConfig)
     cs.store(group="network", name="base_network", node=NetworkConfig)
     cs.store(group="head", name="base_head", node=HeadConfig)
+    cs.store(group="head", name="base_pose_head", node=PoseHeadConfig)
     cs.store(group="logger", name="base_logger", node=LoggerConfig)
 
 

@@ -3,12 +3,15 @@ the test-time controller's thresholds, and what the reaching nets output."""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
-from typing import List, Optional
+from typing import Any, Dict, List, Optional
 
 from omegaconf import MISSING
 
 from srlab.config.base import HEIGHT_SOURCES, require
+
+SELECTIONS = ("last", "near_error")
 
 
 @dataclass
@@ -18,10 +21,21 @@ class NetworkConfig:
     _target_: str = MISSING
     name: str = MISSING
     shared_encoder: bool = False
+    # Every net's encoder: ``_target_`` and its settings; the module adds the keypoints
+    # (task.keypoints) and the image size (robot.image_size).
+    encoder: Dict[str, Any] = field(
+        default_factory=lambda: {"_target_": "srlab.learning.networks.DSAE"})
     lr: float = 1e-3
     # constant (the paper's Adam) | cosine: decays to 1% of lr over the fit (srlab/learning/learner.py)
     lr_schedule: str = "constant"
     weight_decay: float = 0.0
+    # The networks kept: an exponential moving average of the weights over training steps with
+    # this decay (Lightning's EMAWeightAveraging; validation then scores the average). 0: off,
+    # the last step's weights (the paper).
+    ema_decay: float = 0.0
+    # Which epoch's networks are kept: last (the paper) | near_error: the epoch with the lowest
+    # val/near_error_mm (the reaching error on validation frames within 2 cm of the bottleneck).
+    select: str = "last"
     recon_weight: float = 1.0
     reached_pos_weight: float = 2.0
     hidden: List[int] = field(default_factory=lambda: [256, 256])
@@ -66,6 +80,11 @@ class NetworkConfig:
         require(self.lr_schedule in ("constant", "cosine"), "network.lr_schedule",
                  f"must be constant or cosine, not {self.lr_schedule!r}")
         require(self.weight_decay >= 0, "network.weight_decay", "must be >= 0")
+        require(0 <= self.ema_decay < 1, "network.ema_decay", "must be in [0, 1)")
+        require(self.select in SELECTIONS, "network.select",
+                f"must be one of {SELECTIONS}, not {self.select!r}")
+        require(self.select == "last" or self.val_fraction > 0, "network.select",
+                "near_error needs validation frames (network.val_fraction > 0)")
         require(self.recon_weight >= 0, "network.recon_weight", "must be >= 0")
         require(self.reached_pos_weight > 0, "network.reached_pos_weight", "must be > 0")
         require(len(self.hidden) > 0 and all(h > 0 for h in self.hidden), "network.hidden",
@@ -86,29 +105,41 @@ class NetworkConfig:
 
 @dataclass
 class HeadConfig:
-    """What the reaching nets output (``kind``): ``velocity`` (the paper: an action, plus a
-    reached classifier) or ``pose`` (the relative bottleneck pose; action and reached test
-    derived from it, see srlab/learning/learner.py). The pose is regressed through ``pose_transform``:
-    ``linear`` (divided by ``pose_scale``, m, m, m, rad) or ``log`` (sign(x) log(1 + |x| /
-    pose_scale): about linear within ``pose_scale`` of the bottleneck and logarithmic beyond,
-    so a millimetre there weighs as much as centimetres far away)."""
+    """What the reaching nets output: ``_target_`` a :class:`srlab.learning.heads.ReachHead`
+    (built by the training module with the scalings it trains under), and the test-time
+    controller's firing threshold."""
 
+    _target_: str = MISSING
     name: str = MISSING
-    kind: str = "velocity"
-    pose_scale: List[float] = field(default_factory=lambda: [0.1, 0.1, 0.1, 1.0])
-    pose_transform: str = "linear"
-    reached_sharpness: float = 8.0
     # Test time (unless network.reached_threshold is set): r_j fires above this probability.
     # For a pose head that is a margin: the estimate must lie within 1 - logit(p) / sharpness
     # of the tolerance (0.5: all of it; 0.9: 0.73 of it).
     reached_threshold: float = 0.5
 
     def __post_init__(self) -> None:
-        require(self.kind in ("velocity", "pose"), "head.kind",
-                 f"must be 'velocity' or 'pose', got '{self.kind}'")
+        require(0 < self.reached_threshold < 1, "head.reached_threshold", "must be in (0, 1)")
+
+    def node(self) -> dict:
+        """The head's constructor node: ``_target_`` and its own settings."""
+        return {k: v for k, v in dataclasses.asdict(self).items()
+                if k not in ("name", "reached_threshold")}
+
+
+@dataclass
+class PoseHeadConfig(HeadConfig):
+    """The pose head (:class:`srlab.learning.heads.PoseHead`): the pose is regressed through
+    ``pose_transform``: ``linear`` (divided by ``pose_scale``, m, m, m, rad) or ``log``
+    (sign(x) log(1 + |x| / pose_scale): about linear within ``pose_scale`` of the bottleneck and
+    logarithmic beyond, so a millimetre there weighs as much as centimetres far away)."""
+
+    pose_scale: List[float] = field(default_factory=lambda: [0.1, 0.1, 0.1, 1.0])
+    pose_transform: str = "linear"
+    reached_sharpness: float = 8.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
         require(self.pose_transform in ("linear", "log"), "head.pose_transform",
                  f"must be 'linear' or 'log', got '{self.pose_transform}'")
         require(len(self.pose_scale) == 4 and all(v > 0 for v in self.pose_scale),
                  "head.pose_scale", "needs four positive scales")
         require(self.reached_sharpness > 0, "head.reached_sharpness", "must be > 0")
-        require(0 < self.reached_threshold < 1, "head.reached_threshold", "must be in (0, 1)")

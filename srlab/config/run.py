@@ -121,6 +121,7 @@ class Config:
     data_from: Optional[str] = None
     task: Any = MISSING
     robot: Any = MISSING
+    method: Any = MISSING
     budget: Any = MISSING
     collector: Any = MISSING
     network: Any = MISSING

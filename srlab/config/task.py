@@ -66,14 +66,3 @@ class TaskConfig:
         require(self.reached_yaw_deg > 0, "task.reached_yaw_deg", "must be > 0")
         require(4 <= self.keypoints <= 64, "task.keypoints", "must be in [4, 64]")
         require(self.max_episode_steps > 0, "task.max_episode_steps", "must be > 0")
-
-
-@dataclass
-class StackTaskConfig(TaskConfig):
-    """Stacking: 1 stage grasps cube A, 2 also place it on the pad, 4 also stack B on A."""
-
-    stages: int = 4
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        require(self.stages in (1, 2, 4), "task.stages", f"must be 1, 2 or 4, got {self.stages}")

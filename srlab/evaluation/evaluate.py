@@ -13,7 +13,7 @@ import numpy as np
 
 from srlab.demonstration.demo import reconstruct_held
 from srlab.evaluation.attribution import first_failure, true_stage
-from srlab.evaluation.controller import SelfReplayController
+from srlab.evaluation.policy import Observation, Policy
 from srlab.evaluation.video import side_by_side, upscale
 from srlab.learning.labels import velocity_limits
 from srlab.seeding import eval_rng
@@ -30,21 +30,27 @@ def turn_deg(robot, demo, stage: int) -> float:
     return math.degrees(wrap_angle(demo.true_bottleneck(robot, stage)[3] - robot.pose()[3]))
 
 
-def run_episode(task, robot, controller: SelfReplayController, placement, max_steps: int,
+def run_episode(task, robot, policy: Policy, demo, placement, max_steps: int,
                 video: list | None = None, disturbance: Disturbance | None = None) -> dict:
-    """One test episode; appends (overview | wrist) frames to ``video`` if given.
-
-    ``disturbance`` (if given) may undo one completed stage right after its replay."""
-    demo = controller.demo
+    """One test episode of ``policy``; appends (overview | wrist) frames to ``video`` if given.
+    ``demo``: the run's demonstration, for measuring against each stage's true bottleneck
+    (whatever the method did with it). ``disturbance`` (if given) may undo one completed stage
+    right after its replay."""
     limits = velocity_limits(robot.cfg.max_linear_speed, robot.cfg.max_yaw_rate)
     robot.reset(placement)
-    controller.reset()
+    policy.reset()
     alignments, end = [], "step_limit"
 
     def frame(wrist: np.ndarray | None = None) -> None:
         if video is not None and robot.steps % VIDEO_EVERY == 0:
             wrist = robot.observe() if wrist is None else wrist
             video.append(side_by_side(robot.render(height=128, width=170), upscale(wrist, 128)))
+
+    def execute(actions: np.ndarray, framed: bool) -> None:
+        for i, action in enumerate(actions):
+            if i or not framed:
+                frame()
+            robot.step(action)
 
     tolerance = (task.cfg.reached_position, math.radians(task.cfg.reached_yaw_deg))
     # Per stage, the yaw (deg, signed) from the gripper to the true bottleneck where the
@@ -53,21 +59,25 @@ def run_episode(task, robot, controller: SelfReplayController, placement, max_st
     trace = []  # what was decided against what was true, every step outside a replay
     try:
         while robot.steps < max_steps:
-            wrist = robot.observe()  # one render serves the controller and the video
+            wrist = robot.observe()  # one render serves the policy and the video
             frame(wrist)
             pose = robot.pose()  # the same until the robot steps
-            decision = controller.decide(wrist, height=pose[2])
-            j = decision.stage
+            act = policy.act(Observation(wrist=wrist, pose=pose, step=robot.steps))
+            scene_stage = true_stage(task, robot)
+            j = scene_stage if act.stage is None else act.stage
             bottleneck = demo.true_bottleneck(robot, j)
             position, yaw = pose_error(pose, bottleneck)
             inside = position < tolerance[0] and yaw < tolerance[1]
-            trace.append({"step": robot.steps, "stage": j, "true_stage": true_stage(task, robot),
+            trace.append({**act.info, "step": robot.steps, "stage": j, "true_stage": scene_stage,
                           "position_mm": 1000 * position, "yaw_deg": math.degrees(yaw),
                           "below_mm": 1000 * (bottleneck[2] - pose[2]),
-                          "inside": inside, "fired": decision.reached,
-                          "speed": float(np.max(np.abs(decision.velocity) / limits))})
-            if not decision.reached:
-                robot.step(np.append(decision.velocity, decision.grip))
+                          "inside": inside, "fired": act.replay,
+                          "speed": float(np.max(np.abs(act.actions[0, :4]) / limits))})
+            if not act.replay:
+                execute(act.actions, framed=True)
+                if act.done:
+                    end = "done"
+                    break
                 continue
             alignment = {"stage": j, "step": robot.steps, "position_error_mm": 1000 * position,
                          "yaw_error_deg": math.degrees(yaw), "inside_tolerance": inside}
@@ -81,16 +91,13 @@ def run_episode(task, robot, controller: SelfReplayController, placement, max_st
             alignments.append(alignment)
             if disturbance is not None:
                 disturbance.stage_starts(j)
-            for action in controller.interaction(j):
-                frame()
-                robot.step(action)
+            execute(act.actions, framed=False)
             alignment["progress_after"] = task.progress(robot)
             if j + 1 < demo.num_stages and len(turns) == j + 1:
                 turns.append(turn_deg(robot, demo, j + 1))
-            controller.replayed(j)
             if disturbance is not None:
                 disturbance.stage_ended(j)
-            if j == demo.num_stages - 1:
+            if act.done:
                 end = "done"
                 break
     except PhysicsError as err:
@@ -105,12 +112,14 @@ def run_episode(task, robot, controller: SelfReplayController, placement, max_st
     return record
 
 
-def evaluate(task, robot, controller: SelfReplayController, episodes: int, eval_seed: int,
+def evaluate(task, robot, policy: Policy, demo, episodes: int, eval_seed: int,
              max_steps: int, video_dir: Path | None = None, videos: int = 0,
              progress_bar=None, perturbations: Perturbations | None = None) -> list[dict]:
-    """``perturbations``: the eval config's distractors, lighting and disturbance, if any
-    (their robot must be ``robot``); without them the test configurations are the same."""
-    reconstruct_held(controller.demo, task, robot)  # (demo files from before it was kept)
+    """``policy`` on ``episodes`` test configurations (see :mod:`srlab.evaluation.policy`);
+    ``demo``: the run's demonstration (see :func:`run_episode`). ``perturbations``: the eval
+    config's distractors, lighting and disturbance, if any (their robot must be ``robot``);
+    without them the test configurations are the same."""
+    reconstruct_held(demo, task, robot)  # (demo files from before it was kept)
     records = []
     for i in range(episodes):
         if perturbations is None:
@@ -119,7 +128,7 @@ def evaluate(task, robot, controller: SelfReplayController, episodes: int, eval_
             placement = perturbations.placement(i)
             disturbance = perturbations.disturbance(i, placement)
         video = [] if video_dir is not None and i < videos else None
-        record = run_episode(task, robot, controller, placement, max_steps, video, disturbance)
+        record = run_episode(task, robot, policy, demo, placement, max_steps, video, disturbance)
         if video:
             video_dir.mkdir(parents=True, exist_ok=True)
             iio.imwrite(video_dir / f"episode_{i:03d}.gif", np.stack(video), duration=100, loop=0)

@@ -61,6 +61,17 @@ def other_overrides(run: dict) -> str:
     return " ".join(sorted(keep))
 
 
+def method_key(run: dict) -> str:
+    """A run's method as results.json names it (runs from before the method group: Self-Replay
+    with their collector)."""
+    return run.get("method") or f"self_replay_{run.get('collector', '?')}"
+
+
+def method_label(key: str) -> str:
+    """How tables show a method: Self-Replay by its collector (active, random), as the paper."""
+    return key.removeprefix("self_replay_")
+
+
 def evaluation_label(record: dict) -> str:
     """What an evaluation changed from a clean one: perturbations, test-time settings."""
     p = record.get("perturbations") or {}
@@ -146,7 +157,7 @@ def load_runs(run_dirs: list[Path]) -> Collection:
                 found.hidden.append((str(d), latest[key]["id"]))
             latest[key] = record
         for record in latest.values():
-            method = "oracle" if record.get("kind") == "oracle" else run.get("collector", "?")
+            method = "oracle" if record.get("kind") == "oracle" else method_key(run)
             found.entries.append({
                 "task": run.get("task"), "method": method,
                 "network": (run.get("network") or "") if method != "oracle" else "-",
@@ -160,7 +171,7 @@ def load_runs(run_dirs: list[Path]) -> Collection:
                 "first_failures": _first_failures(record), "turns": _turns(record),
                 "run_dir": str(d), "record": record["id"]})
             where = record["id"] if record["id"] == RESULTS_FILE else f"{EVALS_DIR}/{record['id']}"
-            found.shown.append((str(d), where, f"{method}, {evaluation_label(record)}, "
+            found.shown.append((str(d), where, f"{method_label(method)}, {evaluation_label(record)}, "
                                 f"test set {record.get('eval_seed')} x {record['episodes']}"))
     return found
 
@@ -195,7 +206,8 @@ def summary_rows(entries: list[dict]) -> list[dict]:
             turns = {k: [sum(e["turns"][k][i] for e in members) for i in (0, 1)]
                      for k in members[0]["turns"]}
         rows.append({
-            "task": task, "method": method, "network": network, "head": head, "budget": budget,
+            "task": task, "method": method_label(method), "network": network, "head": head,
+            "budget": budget,
             "overrides": other, "evaluation": evaluation,
             "test_set": f"{eval_seed if eval_seed != -1 else '?'} x {episodes}",
             "seeds": [e["seed"] for e in members], "rates": rates.tolist(),

@@ -11,11 +11,11 @@ Each net is a DSAE (keypoints) plus an MLP head. By default every net has its ow
 paper, so each learns keypoints for its own question; ``shared_encoder=True`` feeds all heads
 from one DSAE. Stage j's reach and reached nets only ever learn from frames of stage j.
 
-``head="pose"`` is the ablation of the paper's velocity and classifier heads: ``reach_{j}``
-regresses the bottleneck's pose relative to the gripper, (dx, dy, dz, dyaw) in the gripper
-frame, and both the reaching action (the proportional law that labels the velocity head) and
-the reached test (inside the task's tolerance) are derived from that estimate; there are no
-``reached_{j}`` nets.
+What the reach nets output is the head's (:mod:`srlab.learning.heads`, named by a config node
+with ``_target_``): the paper's velocity and classifier heads, or a pose head from whose
+estimate the action and the reached test are derived (no ``reached_{j}`` nets). The encoder
+of every net is named the same way (``encoder``, by default :class:`DSAE`), and the module
+fills in its sizes (keypoints, image size).
 """
 
 from __future__ import annotations
@@ -24,11 +24,29 @@ import lightning as L
 import numpy as np
 import torch
 import torch.nn.functional as F
+from hydra.utils import instantiate
 from torch import nn
 
+from srlab.learning.heads import ReachHead
 from srlab.learning.networks import DSAE, MLPHead
 
 SHARED = "shared"
+DEFAULT_ENCODER = {"_target_": "srlab.learning.networks.DSAE"}
+HEAD_CLASSES = {"velocity": "srlab.learning.heads.VelocityHead",
+                "pose": "srlab.learning.heads.PoseHead"}
+
+
+def head_node(head: str | dict, pose_scale, pose_transform: str, reached_sharpness: float) -> dict:
+    """The head's config node; ``head`` a kind ("velocity", "pose") as checkpoints from before
+    heads were classes recorded it, with its settings from the arguments beside it."""
+    if isinstance(head, dict):
+        return head
+    if head not in HEAD_CLASSES:
+        raise ValueError(f"head must be 'velocity', 'pose' or a config node, got {head!r}")
+    if head == "velocity":
+        return {"_target_": HEAD_CLASSES[head]}
+    return {"_target_": HEAD_CLASSES[head], "pose_scale": list(pose_scale),
+            "pose_transform": pose_transform, "reached_sharpness": reached_sharpness}
 
 
 def reach_net(stage: int) -> str:
@@ -64,7 +82,8 @@ class SelfReplayModule(L.LightningModule):
         reached_pos_weight: float = 5.0,
         hidden: tuple = (256, 256),
         image_size: int = 64,
-        head: str = "velocity",
+        head: str | dict = "velocity",
+        encoder: dict | None = None,
         pose_scale: tuple = (0.1, 0.1, 0.1, 1.0),
         pose_transform: str = "linear",
         gains: tuple = (5.0, 4.0),
@@ -72,32 +91,32 @@ class SelfReplayModule(L.LightningModule):
         tolerance: tuple = (0.005, 10.0),
         reached_sharpness: float = 8.0,
     ):
-        """``head``: "velocity" (the paper) or "pose". For "pose": the regression target is
-        the relative pose divided by ``pose_scale`` (m, m, m, rad), or with ``pose_transform``
-        "log" sign(x) log(1 + |x| / pose_scale); ``gains`` (linear, yaw),
-        ``limits`` (m/s x3, rad/s) and ``tolerance`` (m, deg) turn it into the action and the
-        reached logit, ``reached_sharpness`` * (1 - the larger of the two tolerance ratios)."""
+        """``head``: the reach nets' head, a config node (``_target_`` a
+        :class:`srlab.learning.heads.ReachHead` and its settings), or "velocity" (the paper) /
+        "pose" with ``pose_scale``, ``pose_transform`` and ``reached_sharpness`` (see
+        :class:`srlab.learning.heads.PoseHead`); it is built with ``limits`` (m/s x3, rad/s),
+        ``gains`` (linear, yaw) and ``tolerance`` (m, deg). ``encoder``: every net's encoder,
+        a config node built with ``keypoints`` and ``image_size`` (None: :class:`DSAE`)."""
         super().__init__()
         self.save_hyperparameters()
         if num_stages < 1:
             raise ValueError(f"num_stages must be >= 1, got {num_stages}")
-        if head not in ("velocity", "pose"):
-            raise ValueError(f"head must be 'velocity' or 'pose', got {head!r}")
         self.num_stages = num_stages
         self.shared_encoder = shared_encoder
-        self.head = head
+        self.reach_head: ReachHead = instantiate(
+            head_node(head, pose_scale, pose_transform, reached_sharpness),
+            limits=limits, gains=gains, tolerance=tolerance, _convert_="all")
         out_dims = {"stage": num_stages}
         for j in range(num_stages):
             out_dims[reach_net(j)] = 4
-            if head == "velocity":
+            if self.reach_head.reached_nets:
                 out_dims[reached_net(j)] = 1
         self.nets = tuple(out_dims)
-        self.register_buffer("pose_scale", torch.tensor(pose_scale, dtype=torch.float32),
-                             persistent=False)
-        self.register_buffer("limits", torch.tensor(limits, dtype=torch.float32), persistent=False)
         encoder_names = (SHARED,) if shared_encoder else self.nets
-        self.encoders = nn.ModuleDict(
-            {name: DSAE(keypoints, image_size=image_size) for name in encoder_names})
+        node = encoder or DEFAULT_ENCODER
+        self.encoders = nn.ModuleDict({
+            name: instantiate(node, keypoints=keypoints, image_size=image_size, _convert_="all")
+            for name in encoder_names})
         self.heads = nn.ModuleDict(
             {name: MLPHead(2 * keypoints, dim, hidden) for name, dim in out_dims.items()})
         self.register_buffer("reached_pos_weight", torch.tensor(float(reached_pos_weight)),
@@ -133,54 +152,13 @@ class SelfReplayModule(L.LightningModule):
         else:
             features = {net: self.encoders[net].encode(images).flatten(1) for net in self.nets}
         stages = range(self.num_stages)
-        if self.head == "pose":
-            pose = torch.stack([self.heads[reach_net(j)](features[reach_net(j)]) for j in stages], 1)
-            pose = self.decode_pose(pose)
-            return {"stage_logits": self.heads["stage"](features["stage"]),
-                    "action": self.action_from_pose(pose),
-                    "reached_logits": self.reached_logit_from_pose(pose),
-                    "relative_pose": pose}
-        return {
-            "stage_logits": self.heads["stage"](features["stage"]),
-            "action": torch.stack(
-                [torch.tanh(self.heads[reach_net(j)](features[reach_net(j)])) for j in stages], 1),
-            "reached_logits": torch.cat(
-                [self.heads[reached_net(j)](features[reached_net(j)]) for j in stages], 1),
-        }
-
-    def encode_pose(self, pose: torch.Tensor) -> torch.Tensor:
-        """(..., 4) relative pose (m, rad) -> the pose head's regression target."""
-        scaled = pose / self.pose_scale
-        if self.hparams.pose_transform == "log":
-            return torch.sign(scaled) * torch.log1p(scaled.abs())
-        return scaled
-
-    def decode_pose(self, output: torch.Tensor) -> torch.Tensor:
-        """The inverse of :meth:`encode_pose`: the pose head's output -> (..., 4) m, rad."""
-        if self.hparams.pose_transform == "log":
-            # (clamped so that an untrained net cannot overflow: e^12 scales is tens of metres)
-            output = torch.sign(output) * torch.expm1(output.abs().clamp(max=12.0))
-        return output * self.pose_scale
-
-    def action_from_pose(self, pose: torch.Tensor) -> torch.Tensor:
-        """(..., 4) relative pose -> the reaching action in [-1, 1]: the same proportional,
-        norm-clipped law as the velocity head's labels (srlab.learning.labels.reach_velocity)."""
-        gain_linear, gain_yaw = self.hparams.gains
-        linear = self.clip_speed(gain_linear * pose[..., :3])
-        yaw = (gain_yaw * pose[..., 3:]).clamp(-self.limits[3], self.limits[3])
-        return torch.cat([linear, yaw], -1) / self.limits
-
-    def clip_speed(self, linear: torch.Tensor) -> torch.Tensor:
-        """(..., 3) m/s, shortened by its norm to the speed limit (its direction kept)."""
-        speed = linear.norm(dim=-1, keepdim=True).clamp_min(1e-12)
-        return linear * (self.limits[0] / speed).clamp(max=1.0)
-
-    def reached_logit_from_pose(self, pose: torch.Tensor) -> torch.Tensor:
-        """(..., 4) relative pose -> (...) logit, positive inside the task's tolerance."""
-        position, yaw_deg = self.hparams.tolerance
-        ratio = torch.maximum(pose[..., :3].norm(dim=-1) / position,
-                              pose[..., 3].abs() / np.radians(yaw_deg))
-        return self.hparams.reached_sharpness * (1.0 - ratio)
+        raw = torch.stack([self.heads[reach_net(j)](features[reach_net(j)]) for j in stages], 1)
+        reached = None
+        if self.reach_head.reached_nets:
+            reached = torch.cat([self.heads[reached_net(j)](features[reached_net(j)])
+                                 for j in stages], 1)
+        return {"stage_logits": self.heads["stage"](features["stage"]),
+                **self.reach_head.outputs(raw, reached)}
 
     def _run(self, batch: dict) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor]]:
         """Losses of a mixed-stage batch, and the predictions that validation scores.
@@ -190,7 +168,7 @@ class SelfReplayModule(L.LightningModule):
         scored by its own stage's heads. A stage with no frames in the batch adds no term.
         """
         images = self.images_to_input(batch["image"])
-        stage = batch["stage"]
+        stage, head = batch["stage"], self.reach_head
         recon_target = self.encoder("stage").recon_target(images)
         recon_losses = []
 
@@ -230,23 +208,22 @@ class SelfReplayModule(L.LightningModule):
             else:
                 x, target = stage_splits[j]
                 reach_features = encode(reach_net(j), x, target)
-                if self.head == "velocity":
+                if head.reached_nets:
                     reached_features = encode(reached_net(j), x, target)
-            if self.head == "pose":
-                actions.append(self.heads[reach_net(j)](reach_features))
-                reached_logits.append(self.reached_logit_from_pose(self.decode_pose(actions[-1])))
-            else:
-                actions.append(torch.tanh(self.heads[reach_net(j)](reach_features)))
+            raw = self.heads[reach_net(j)](reach_features)
+            actions.append(head.fitted(raw))
+            if head.reached_nets:
                 reached_logits.append(self.heads[reached_net(j)](reached_features).squeeze(1))
+            else:
+                reached_logits.append(head.outputs(raw, None)["reached_logits"])
         action, reached = torch.cat(actions), torch.cat(reached_logits)
-        action_target, reached_target = batch["action"][order], batch["reached"][order]
-        if self.head == "pose":
-            # The regression target: the relative pose, scaled to about unit range.
-            action_target = self.encode_pose(batch["relative_pose"][order])
-            reached_loss = torch.zeros((), device=action.device)
-        else:
+        reached_target = batch["reached"][order]
+        action_target = head.target(batch["action"][order], batch["relative_pose"][order])
+        if head.reached_nets:
             reached_loss = F.binary_cross_entropy_with_logits(
                 reached, reached_target, pos_weight=self.reached_pos_weight)
+        else:
+            reached_loss = torch.zeros((), device=action.device)
 
         losses = {
             "stage_loss": F.cross_entropy(stage_logits, stage),
@@ -266,33 +243,15 @@ class SelfReplayModule(L.LightningModule):
 
     def with_height(self, out: dict[str, torch.Tensor], dz: torch.Tensor) -> dict[str, torch.Tensor]:
         """``out`` (of :meth:`forward`) with the bottleneck's height above the gripper ``dz``
-        ((S,) or (B, S), m) put in place of the networks' view of it. The pose head: the
-        estimate's dz replaced, its action and reached test derived again. The velocity head:
-        the command's vertical part is the same proportional law on ``dz`` (the linear part
-        clipped by its norm again), and r_j may fire only within the tolerance of that height.
-        """
-        dz = dz.expand(out["action"].shape[:2])
-        if self.head == "pose":
-            pose = out["relative_pose"].clone()
-            pose[..., 2] = dz
-            return {**out, "relative_pose": pose, "action": self.action_from_pose(pose),
-                    "reached_logits": self.reached_logit_from_pose(pose)}
-        velocity = out["action"] * self.limits
-        velocity[..., 2] = self.hparams.gains[0] * dz
-        velocity[..., :3] = self.clip_speed(velocity[..., :3])
-        outside = dz.abs() >= self.hparams.tolerance[0]
-        reached = out["reached_logits"].masked_fill(outside, -torch.inf)
-        return {**out, "action": velocity / self.limits, "reached_logits": reached}
+        ((S,) or (B, S), m) put in place of the networks' view of it (the head's
+        ``with_height``)."""
+        return self.reach_head.with_height(out, dz.expand(out["action"].shape[:2]))
 
     def implied_pose(self, output: torch.Tensor) -> torch.Tensor:
-        """(..., 4) the bottleneck pose (m, rad, gripper frame) the reaching output stands for:
-        the pose head's estimate, or what the velocity head's command implies through the
-        proportional law (exact where the command is not clipped: within limit / gain)."""
-        if self.head == "pose":
-            return self.decode_pose(output)
-        gain_linear, gain_yaw = self.hparams.gains
-        gains = torch.tensor([gain_linear] * 3 + [gain_yaw], device=output.device)
-        return output * self.limits / gains
+        """(..., 4) the bottleneck pose (m, rad, gripper frame) a reach output (as fitted)
+        stands for: the pose head's estimate, or what the velocity head's command implies
+        through the proportional law (exact where the command is not clipped)."""
+        return self.reach_head.implied_pose(output)
 
     def losses(self, batch: dict) -> dict[str, torch.Tensor]:
         """``loss`` (the total to minimise), ``stage_loss``, ``reach_loss``, ``reached_loss``,

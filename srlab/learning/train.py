@@ -20,8 +20,9 @@ import zipfile
 from pathlib import Path
 
 import lightning as L
+import torch
 from hydra.utils import get_class
-from lightning.pytorch.callbacks import ModelCheckpoint
+from lightning.pytorch.callbacks import EMAWeightAveraging, ModelCheckpoint
 
 from callbacks.keypoints import KeypointFigure
 from srlab.config import Config
@@ -35,6 +36,7 @@ for _name in ("lightning.pytorch", "lightning.fabric"):
     logging.getLogger(_name).setLevel(logging.WARNING)
 POLICY_FILE = "policy.ckpt"
 RESUME_FILE = Path("checkpoints") / "last.ckpt"
+BEST_FILE = Path("checkpoints") / "best.ckpt"  # with network.select=near_error
 
 
 class CheckpointError(ValueError):
@@ -76,13 +78,11 @@ def module_kwargs(cfg: Config) -> dict:
         lr_schedule=net.lr_schedule,
         weight_decay=net.weight_decay, recon_weight=net.recon_weight,
         reached_pos_weight=net.reached_pos_weight, hidden=tuple(net.hidden),
-        image_size=cfg.robot.image_size, head=head.kind,
-        pose_scale=tuple(float(v) for v in head.pose_scale), pose_transform=head.pose_transform,
+        image_size=cfg.robot.image_size, head=head.node(), encoder=dict(net.encoder),
         gains=(float(cfg.labels.gain_linear), float(cfg.labels.gain_yaw)),
         limits=tuple(float(v) for v in velocity_limits(cfg.robot.max_linear_speed,
                                                        cfg.robot.max_yaw_rate)),
-        tolerance=(float(cfg.task.reached_position), float(cfg.task.reached_yaw_deg)),
-        reached_sharpness=float(head.reached_sharpness))
+        tolerance=(float(cfg.task.reached_position), float(cfg.task.reached_yaw_deg)))
 
 
 def build_module(cfg: Config, num_stages: int):
@@ -102,9 +102,18 @@ def train(cfg: Config, run_dir: Path, num_stages: int, logger=None) -> dict:
     # One file, last.ckpt, replaced after every epoch: enough to resume, and one copy on disk.
     checkpoint = ModelCheckpoint(dirpath=resume.parent, filename=resume.stem, save_top_k=1,
                                  enable_version_counter=False, every_n_epochs=1)
+    callbacks = [checkpoint, KeypointFigure(run_dir / "figures")]
+    if cfg.network.ema_decay:
+        callbacks.append(EMAWeightAveraging(decay=cfg.network.ema_decay))
+    selector = None
+    if cfg.network.select == "near_error":
+        selector = ModelCheckpoint(
+            dirpath=resume.parent, filename=BEST_FILE.stem, monitor="val/near_error_mm",
+            mode="min", save_top_k=1, enable_version_counter=False)
+        callbacks.append(selector)
     trainer = L.Trainer(
         max_epochs=cfg.budget.epochs, logger=logger if logger is not None else False,
-        callbacks=[checkpoint, KeypointFigure(run_dir / "figures")],
+        callbacks=callbacks,
         deterministic=True, accelerator="auto", devices=1, default_root_dir=str(run_dir),
         log_every_n_steps=10, enable_model_summary=False, num_sanity_val_steps=0,
         # A bar on a terminal; in a log file its redraws would be thousands of lines.
@@ -127,6 +136,13 @@ def train(cfg: Config, run_dir: Path, num_stages: int, logger=None) -> dict:
         # went on; it was still asked for, so the networks are not written.
         raise KeyboardInterrupt
     seconds = time.perf_counter() - start
+    chosen = {"epoch": trainer.current_epoch - 1, "rule": cfg.network.select}
+    best = run_dir / BEST_FILE
+    if selector is not None and best.exists():
+        # (no validation frames near a bottleneck, no such epoch: the last is kept)
+        state = torch.load(best, map_location="cpu", weights_only=False)
+        module.load_state_dict(state["state_dict"])
+        chosen.update(epoch=int(state["epoch"]), val_near_error_mm=float(selector.best_model_score))
     trainer.save_checkpoint(run_dir / POLICY_FILE, weights_only=True)
     shutil.rmtree(resume.parent, ignore_errors=True)
     metrics = {k: float(v) for k, v in trainer.callback_metrics.items()}
@@ -136,7 +152,7 @@ def train(cfg: Config, run_dir: Path, num_stages: int, logger=None) -> dict:
     return {"epochs": cfg.budget.epochs, "train_frames": len(datamodule.train_set),
             "val_frames": len(datamodule.val_set), "seconds": seconds,
             "samples_per_second": samples / seconds if seconds > 0 else None,
-            "final_metrics": metrics}
+            "final_metrics": metrics, "kept": chosen}
 
 
 @contextlib.contextmanager

@@ -24,6 +24,7 @@ import numpy as np
 
 from srlab.config import HEIGHT_SOURCES
 from srlab.demonstration.demo import Demo
+from srlab.evaluation.policy import Act, Observation
 
 
 @dataclass
@@ -36,7 +37,24 @@ class Decision:
     reached_prob: float
 
 
-class SelfReplayController:
+class StagedReplay:
+    """:meth:`act` (the :class:`srlab.evaluation.policy.Policy` step) for a controller that
+    decides a stage every control step and replays that stage's interaction once it judges the
+    bottleneck reached. Subclasses give ``demo``, ``reset()``, ``decide(image, height)`` (a
+    :class:`Decision`), ``interaction(stage)`` and ``replayed(stage)``."""
+
+    def act(self, observation: Observation) -> Act:
+        d = self.decide(observation.wrist, height=float(observation.pose[2]))
+        info = {"stage_prob": d.stage_prob, "reached_prob": d.reached_prob}
+        if not d.reached:
+            return Act(np.append(d.velocity, d.grip), stage=d.stage, info=info)
+        actions = self.interaction(d.stage)
+        self.replayed(d.stage)  # (nothing is decided again before these actions have run)
+        return Act(actions, stage=d.stage, replay=True,
+                   done=d.stage == self.demo.num_stages - 1, info=info)
+
+
+class SelfReplayController(StagedReplay):
     """``policy.predict(image)`` gives stage_probs (1, S), action (1, S, 4), reached_prob (1, S)."""
 
     def __init__(self, policy, demo: Demo, limits: np.ndarray, reached_threshold: float = 0.5,

@@ -105,16 +105,16 @@ def test_pose_head_trains_and_runs_end_to_end_on_the_smoke_budget(tmp_path):
     assert r["episodes"] == 2 and len(r["per_episode"]) == 2
     # The trained networks are a pose head: no reached classifiers, a relative pose out.
     policy = load_policy(typed_config("budget=smoke", "head=pose"), tmp_path)
-    assert policy.head == "pose"
+    assert policy.reach_head.kind == "pose"
     assert set(policy.heads) == {"stage", "reach_0", "reach_1"}
     assert not any(name.startswith("reached_") for name in policy.encoders)
     with torch.no_grad():
         out = policy(torch.zeros(3, 3, 64, 64))
     assert out["relative_pose"].shape == (3, 2, 4)
     # Its action and reached test are derived from that pose, not learnt apart.
-    torch.testing.assert_close(out["action"], policy.action_from_pose(out["relative_pose"]))
+    torch.testing.assert_close(out["action"], policy.reach_head.action(out["relative_pose"]))
     torch.testing.assert_close(out["reached_logits"],
-                               policy.reached_logit_from_pose(out["relative_pose"]))
+                               policy.reach_head.reached_logit(out["relative_pose"]))
 
 
 def test_multirun_writes_one_summary_table(tmp_path):

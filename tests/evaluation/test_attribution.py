@@ -7,12 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from srlab.app import make_controller
 from srlab.demonstration.operator import ScriptedOperator
 from srlab.demonstration.oracle import run_oracle
-from srlab.evaluation.attribution import OracleParts, first_failure
+from srlab.evaluation.attribution import first_failure
 from srlab.evaluation.evaluate import evaluate
 from srlab.learning.labels import reach_velocity, relative_bottleneck, velocity_limits
+from srlab.methods.oracle_parts import OracleParts
+from srlab.methods.self_replay import make_controller
 from srlab.seeding import demo_rng, eval_rng
 from srlab.sim.geometry import wrap_angle
 
@@ -31,7 +32,7 @@ def _oracle_controller(cfg, task, robot, demo, parts=ALL, policy=None):
 def test_with_every_part_replaced_evaluation_is_the_oracle_check(world, overrides):
     cfg, task, robot = world(*overrides)
     demo = ScriptedOperator(task, robot).demonstrate(task.sample_placement(demo_rng(0)))
-    records = evaluate(task, robot, _oracle_controller(cfg, task, robot, demo), 2, 1000,
+    records = evaluate(task, robot, _oracle_controller(cfg, task, robot, demo), demo, 2, 1000,
                        task.cfg.max_episode_steps)
     oracle = run_oracle(task, robot, demo, 2, 1000)
     assert [r["success"] for r in records] == [r["success"] for r in oracle] == [True, True]
@@ -66,7 +67,7 @@ def test_an_oracle_reach_drives_the_proportional_law_to_the_true_bottleneck(worl
     np.testing.assert_allclose(decision.velocity, expected)
     assert decision.stage == 0 and not decision.reached  # the learned parts stay learned
     # ...and the learned reached classifier, which never fires, is what ends the episode.
-    record = evaluate(task, robot, controller, 1, 1000, 120)[0]
+    record = evaluate(task, robot, controller, demo, 1, 1000, 120)[0]
     assert not record["success"]
     assert record["first_failure"]["kind"] == "missed_inside_tolerance"
     assert record["first_failure"]["stage"] == 0

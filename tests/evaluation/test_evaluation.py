@@ -17,7 +17,7 @@ MAX_STEPS = 400
 def test_same_controller_same_test_set_same_episode_records(world):
     cfg, task, robot = world("task=cup")
     demo = scripted_demo(task, robot)
-    first = evaluate(task, robot, TrueBottleneckController(task, robot, demo), 2,
+    first = evaluate(task, robot, TrueBottleneckController(task, robot, demo), demo, 2,
                      cfg.eval.seed, MAX_STEPS)
     assert [r["success"] for r in first] == [True, True]
     assert all(len(r["alignments"]) == task.num_stages for r in first)
@@ -25,15 +25,15 @@ def test_same_controller_same_test_set_same_episode_records(world):
     rng = np.random.default_rng(5)
     for _ in range(20):
         robot.step(np.append(rng.uniform(-0.1, 0.1, 4), 1.0))
-    again = evaluate(task, robot, TrueBottleneckController(task, robot, demo), 2,
+    again = evaluate(task, robot, TrueBottleneckController(task, robot, demo), demo, 2,
                      cfg.eval.seed, MAX_STEPS)
     _, _, fresh_robot = world("task=cup")
-    fresh = evaluate(task, fresh_robot, TrueBottleneckController(task, fresh_robot, demo), 2,
+    fresh = evaluate(task, fresh_robot, TrueBottleneckController(task, fresh_robot, demo), demo, 2,
                      cfg.eval.seed, MAX_STEPS)
     assert again == first
     assert fresh == first
     # Another test set gives other records (the comparison above can tell them apart).
-    other = evaluate(task, robot, TrueBottleneckController(task, robot, demo), 2,
+    other = evaluate(task, robot, TrueBottleneckController(task, robot, demo), demo, 2,
                      cfg.eval.seed + 1, MAX_STEPS)
     assert [r["alignments"] for r in other] != [r["alignments"] for r in first]
 
@@ -62,11 +62,11 @@ class _FailingRobot:
 def test_a_physics_error_fails_its_episode_and_evaluation_goes_on(world):
     cfg, task, robot = world("task=cup")
     demo = scripted_demo(task, robot)
-    clean = evaluate(task, robot, TrueBottleneckController(task, robot, demo), 2,
+    clean = evaluate(task, robot, TrueBottleneckController(task, robot, demo), demo, 2,
                      cfg.eval.seed, MAX_STEPS)
     assert clean[0]["success"]
     failing = _FailingRobot(robot, episode=0, fail_at=5)
-    records = evaluate(task, failing, TrueBottleneckController(task, robot, demo), 2,
+    records = evaluate(task, failing, TrueBottleneckController(task, robot, demo), demo, 2,
                        cfg.eval.seed, MAX_STEPS)
     assert [r["test_config"] for r in records] == [0, 1]
     broken = records[0]

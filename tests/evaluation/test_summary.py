@@ -50,7 +50,7 @@ def test_stack_with_fewer_stages_is_set_beside_the_papers_stages_experiment(tmp_
     for stages, k in ((1, 20), (2, 19), (4, 17)):
         path = _run(tmp_path / f"stack{stages}", "stack", 0, k)
         r = json.loads((path / "results.json").read_text())
-        r["collector"] = "active"
+        r["collector"], r["method"] = "active", "self_replay_active"
         r["overrides"] = ["task=stack"] + ([f"task.stages={stages}"] if stages != 4 else [])
         r["demo"] = {"bottleneck_poses": [[0.0] * 4] * stages}
         (path / "results.json").write_text(json.dumps(r))

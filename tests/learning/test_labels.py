@@ -4,10 +4,10 @@ controller's decision rule."""
 import numpy as np
 import pytest
 
-from srlab.app import make_controller
+from srlab.methods.self_replay import make_controller
 from srlab.config import LabelConfig
 from srlab.data.dataset import FIXED_GROUP, DatasetError, Frames, TrajectoryStore, pack_segments
-from srlab.evaluation.controller import SelfReplayController
+from srlab.methods.controller import SelfReplayController
 from srlab.learning.datamodule import (Augmentation, FrameDataset, SelfReplayDataModule, jitter_colours,
                               shuffle_groups,
                               paste_distractors, shuffle_others)
@@ -303,7 +303,7 @@ def test_stage_memory_goes_back_only_after_enough_steps_naming_an_earlier_stage(
 
 
 
-# -- the controller as a run's config builds it (srlab.app.make_controller) ---------------------
+# -- the controller as a run's config builds it (srlab.methods.self_replay.make_controller) ---------------------
 # The paper's controller, one frame, the image alone: what these tests vary one key of.
 PAPER_CONTROLLER = ("head=velocity", "network.height=learned", "network.reached_frames=1")
 

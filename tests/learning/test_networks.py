@@ -262,12 +262,12 @@ def test_log_pose_transform_round_trips_and_weighs_millimetres_near_the_bottlene
     module = SelfReplayModule(num_stages=1, keypoints=4, head="pose", pose_transform="log",
                               pose_scale=(0.005, 0.005, 0.005, 0.05))
     pose = torch.tensor([[0.0, 0.001, -0.2, 0.5], [-0.03, 0.004, 0.0, -0.01]])
-    target = module.encode_pose(pose)
-    torch.testing.assert_close(module.decode_pose(target), pose, atol=1e-6, rtol=1e-5)
+    target = module.reach_head.encode(pose)
+    torch.testing.assert_close(module.reach_head.decode(target), pose, atol=1e-6, rtol=1e-5)
     # 1 mm next to the bottleneck moves the target as much as about 4 cm does 20 cm away.
-    near = module.encode_pose(torch.tensor([[0.001, 0, 0, 0]]))[0, 0]
-    far = (module.encode_pose(torch.tensor([[0.24, 0, 0, 0]]))
-           - module.encode_pose(torch.tensor([[0.20, 0, 0, 0]])))[0, 0]
+    near = module.reach_head.encode(torch.tensor([[0.001, 0, 0, 0]]))[0, 0]
+    far = (module.reach_head.encode(torch.tensor([[0.24, 0, 0, 0]]))
+           - module.reach_head.encode(torch.tensor([[0.20, 0, 0, 0]])))[0, 0]
     assert abs(float(near - far)) < 0.05 * float(near)
 
 
@@ -293,7 +293,7 @@ def test_implied_pose_inverts_the_proportional_law_and_the_pose_transform():
     pose = SelfReplayModule(num_stages=1, keypoints=4, head="pose", pose_transform="log",
                             pose_scale=(0.005, 0.005, 0.005, 0.05))
     rel = torch.tensor([[0.012, -0.003, 0.0, 0.02]])
-    torch.testing.assert_close(pose.implied_pose(pose.encode_pose(rel)), rel)
+    torch.testing.assert_close(pose.implied_pose(pose.reach_head.encode(rel)), rel)
 
 
 @pytest.mark.parametrize("head", ["velocity", "pose"])

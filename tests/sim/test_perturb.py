@@ -132,7 +132,7 @@ def _disturbed_evaluation(world, episodes, **controller):
     demo = scripted_demo(task, robot)
     perturbations = Perturbations(cfg.eval, task, robot)
     records = evaluate(task, robot, TrueBottleneckController(task, robot, demo, **controller),
-                       episodes, cfg.eval.seed, 500, perturbations=perturbations)
+                       demo, episodes, cfg.eval.seed, 500, perturbations=perturbations)
     disturbed = [r for r in records if r["disturbance"]]
     return records, disturbed, disturbance_summary(records)
 
