@@ -31,6 +31,7 @@ from srlab.learning.heads import ReachHead
 from srlab.learning.networks import DSAE, MLPHead
 
 SHARED = "shared"
+NEAR_SLOPE_M = 0.004  # (m) frames this close to the bottleneck measure the estimate's slope
 DEFAULT_ENCODER = {"_target_": "srlab.learning.networks.DSAE"}
 HEAD_CLASSES = {"velocity": "srlab.learning.heads.VelocityHead",
                 "pose": "srlab.learning.heads.PoseHead"}
@@ -99,6 +100,7 @@ class SelfReplayModule(L.LightningModule):
         a config node built with ``keypoints`` and ``image_size`` (None: :class:`DSAE`)."""
         super().__init__()
         self.save_hyperparameters()
+        self._slope_sums: torch.Tensor | None = None  # (validation only)
         if num_stages < 1:
             raise ValueError(f"num_stages must be >= 1, got {num_stages}")
         self.num_stages = num_stages
@@ -290,11 +292,32 @@ class SelfReplayModule(L.LightningModule):
                      batch_size=int(near.sum()))
             self.log("val/near_yaw_error_deg", torch.rad2deg(error[:, 3].abs()).mean(),
                      on_epoch=True, batch_size=int(near.sum()))
+        # ...and how the estimate follows the truth right at it: see on_validation_epoch_end.
+        close = target[:, :3].norm(dim=1) < NEAR_SLOPE_M
+        if close.any() and self._slope_sums is not None:
+            t = target[close][:, [0, 1, 3]]
+            p = predictions["relative_pose"][close][:, [0, 1, 3]]
+            self._slope_sums += torch.stack([(p * t).sum(0), (t * t).sum(0)]).detach().cpu()
         positives = int(reached_true.sum())
         if positives:
             # Weighting each batch by its positives makes the epoch mean the pooled recall.
             self.log("val/reached_recall", reached_pred[reached_true].float().mean(),
                      on_epoch=True, batch_size=positives)
+
+    def on_validation_epoch_start(self) -> None:
+        self._slope_sums = torch.zeros(2, 3, dtype=torch.float64)  # sum(p t), sum(t t): x, y, yaw
+
+    def on_validation_epoch_end(self) -> None:
+        """``val/near_slope_xy`` and ``val/near_slope_yaw``: on validation frames within
+        ``NEAR_SLOPE_M`` of the bottleneck, the least-squares slope (through 0) of the estimated
+        offset against the true one (x and y averaged). 1: the estimate follows; well under 1:
+        it is flat there, and r_j fires anywhere in that zone."""
+        sums, self._slope_sums = self._slope_sums, None
+        if sums is None or not (sums[1] > 0).all():
+            return
+        slope = (sums[0] / sums[1]).float()
+        self.log("val/near_slope_xy", slope[:2].mean())
+        self.log("val/near_slope_yaw", slope[2])
 
     def optimizer(self) -> torch.optim.Optimizer:
         return torch.optim.Adam(self.parameters(), lr=self.hparams.lr,

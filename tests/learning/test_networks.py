@@ -322,3 +322,25 @@ def test_a_known_height_replaces_the_networks_view_of_it(head):
     np.testing.assert_allclose(np.linalg.norm(far["action"][..., :3], axis=-1), 1.0, rtol=1e-5)
     assert (far["action"][:, 0, 2] > 0).all() and (far["action"][:, 1, 2] < 0).all()
     np.testing.assert_array_equal(near["stage_probs"], free["stage_probs"])
+
+
+def test_near_slope_is_the_estimates_slope_against_the_truth_at_the_bottleneck(monkeypatch):
+    module = SelfReplayModule(num_stages=1, keypoints=4, image_size=32)
+    # Two frames within 4 mm, read at half the x and y offset and a quarter of the yaw; one
+    # frame 5 cm off, read as zero, which the slope must leave out.
+    target = torch.tensor([[0.002, -0.001, 0.0, 0.01], [-0.003, 0.002, 0.0, -0.02],
+                           [0.05, 0.0, 0.0, 0.0]])
+    estimate = target * torch.tensor([0.5, 0.5, 1.0, 0.25])
+    estimate[2] = 0.0
+    predictions = {"stage_logits": torch.zeros(3, 1), "reached_logits": torch.zeros(3),
+                   "reached_target": torch.zeros(3), "relative_pose": estimate,
+                   "relative_pose_target": target}
+    losses = {"loss": torch.zeros(()), "reach_loss": torch.zeros(())}
+    monkeypatch.setattr(module, "_run", lambda batch: (losses, predictions))
+    logged = {}
+    monkeypatch.setattr(module, "log", lambda name, value, **kw: logged.__setitem__(name, value))
+    module.on_validation_epoch_start()
+    module.validation_step({"stage": torch.zeros(3, dtype=torch.long)}, 0)
+    module.on_validation_epoch_end()
+    assert float(logged["val/near_slope_xy"]) == pytest.approx(0.5)
+    assert float(logged["val/near_slope_yaw"]) == pytest.approx(0.25)

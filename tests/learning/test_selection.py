@@ -33,6 +33,8 @@ def test_near_error_keeps_the_epoch_with_the_lowest_validation_error(finished_ru
         assert result.returncode == 0, result.stderr[-2000:]
     errors = _near_errors(best)
     assert sorted(errors) == [0, 1, 2]
+    final = json.loads((best / "results.json").read_text())["training"]["final_metrics"]
+    assert {"val/near_slope_xy", "val/near_slope_yaw"} <= set(final)  # (logged every epoch)
     kept = json.loads((best / "results.json").read_text())["training"]["kept"]
     epoch = min(errors, key=errors.get)
     assert kept["rule"] == "near_error" and kept["epoch"] == epoch
