@@ -35,7 +35,7 @@ from srlab.evaluation.results import (
     PendingEvaluation, disturbance_summary, now, read_results, summarize, write_results,
 )
 from srlab.learning.train import POLICY_FILE, load_policy, make_logger
-from srlab.methods.method import make_method
+from srlab.methods.method import Method, make_method
 from srlab.run_dir import (
     DATA_FACTS, DEMO_FILE, check_fits_run, check_inputs, config_dict, data_source, flat,
     is_test_time, load_demo, recorded_config,
@@ -148,11 +148,11 @@ def is_clean(settings: dict) -> bool:
 
 
 def phase_eval(cfg: Config, task, robot, run_dir: Path, demo: Demo, logger, record: dict,
-               pending: PendingEvaluation) -> dict:
-    """Evaluate the trained networks; returns the evaluation's record (videos are written to
+               pending: PendingEvaluation, method: Method) -> dict:
+    """Evaluate ``method``'s policy; returns the evaluation's record (videos are written to
     ``pending``)."""
     robot, perturbations = eval_robot(cfg, task, robot)
-    policy = make_method(cfg).policy(cfg, task, robot, run_dir, demo)
+    policy = method.policy(cfg, task, robot, run_dir, demo)
     max_steps = min(cfg.task.max_episode_steps, cfg.budget.max_episode_steps or 10**9)
     with tqdm(total=cfg.eval.episodes, desc=f"eval {task.name}", unit="episode",
               dynamic_ncols=True, disable=None) as bar:
@@ -223,9 +223,8 @@ def library_versions() -> dict:
     return out
 
 
-def method_phases(cfg: Config) -> tuple[str, ...]:
+def method_phases(cfg: Config, method: Method) -> tuple[str, ...]:
     """The phases of the run's method, eval last; refuses a ``phase`` the method lacks."""
-    method = make_method(cfg)
     has = (*method.phases, "eval")
     if cfg.phase not in ("all", "oracle", *has):
         raise ConfigError(f"phase: method {method.key(cfg)} has no {cfg.phase} phase "
@@ -233,15 +232,15 @@ def method_phases(cfg: Config) -> tuple[str, ...]:
     return has
 
 
-def phases_to_run(cfg: Config, run_dir: Path, record: dict) -> list[str]:
+def phases_to_run(cfg: Config, run_dir: Path, record: dict, has: tuple[str, ...]) -> list[str]:
     """The phases the command still has to run. What is complete is never redone: the demo
     file, a finished collection, the trained networks, and (for ``phase=all``) the main
-    evaluation. ``phase=eval`` and ``phase=oracle`` always make a new evaluation record."""
+    evaluation. ``phase=eval`` and ``phase=oracle`` always make a new evaluation record.
+    ``has``: the method's phases (:func:`method_phases`)."""
     if cfg.phase in ("eval", "oracle"):
         return [cfg.phase]
     done = {"demo": (run_dir / DEMO_FILE).exists(), "collect": "collection" in record,
             "train": (run_dir / POLICY_FILE).exists(), "eval": "success_rate" in record}
-    has = method_phases(cfg)
     wanted = [p for p in PHASE_ORDER if p in has] if cfg.phase == "all" else (cfg.phase,)
     return [p for p in wanted if not done[p]]
 
@@ -254,13 +253,14 @@ def run(cfg: Config, run_dir: Path, overrides: list[str] | None = None) -> dict:
     overrides = list(overrides or [])
     record = read_results(run_dir)
     task = make_task(cfg.task)
-    method_phases(cfg)
+    method = make_method(cfg)
+    has = method_phases(cfg, method)
     check_fits_run(cfg, record, run_dir)
     check_inputs(cfg, task, run_dir, record)
     source = data_source(cfg, record, run_dir)
     if source is not None:
         record = bring_data(cfg, run_dir, overrides, *source)
-    phases = phases_to_run(cfg, run_dir, record)
+    phases = phases_to_run(cfg, run_dir, record, has)
     if not phases:
         print(f"{run_dir}: phase {cfg.phase} is complete, nothing to do; a new evaluation: "
               f"python -m srlab run={run_dir} phase=eval [eval.<key>=<value> ...]")
@@ -279,14 +279,15 @@ def run(cfg: Config, run_dir: Path, overrides: list[str] | None = None) -> dict:
                 demo, part = record_demo(cfg, task, robot, run_dir)
             elif phase == "collect":
                 demo = demo or load_demo(task, run_dir)
-                part = make_method(cfg).collect(cfg, task, robot, run_dir, demo)
+                part = method.collect(cfg, task, robot, run_dir, demo)
             elif phase == "train":
-                part = make_method(cfg).train(cfg, task, run_dir, logger)
+                part = method.train(cfg, task, run_dir, logger)
             else:
                 demo = demo or (load_demo(task, run_dir) if phase == "eval" else
                                 _oracle_demo(cfg, task, robot, run_dir, header))
                 part = _evaluate(cfg, task, robot, run_dir, demo, logger,
-                                 {**read_results(run_dir), **header}, phase, start, overrides)
+                                 {**read_results(run_dir), **header}, phase, start, overrides,
+                                 method)
                 out["evaluation"] = part.pop("evaluation")
             if part:
                 part["wall_time_s"] = {**read_results(run_dir).get("wall_time_s", {}),
@@ -310,23 +311,23 @@ def _oracle_demo(cfg: Config, task, robot, run_dir: Path, header: dict) -> Demo:
 
 
 def _evaluate(cfg: Config, task, robot, run_dir: Path, demo: Demo, logger, record: dict,
-              phase: str, start: float, overrides: list[str]) -> dict:
+              phase: str, start: float, overrides: list[str], method: Method) -> dict:
     """Run an evaluation (``eval`` or ``oracle``) and commit its record; returns the part of
     results.json it adds (empty unless it is the run's main evaluation) and, under
     ``"evaluation"``, the record's id."""
     pending = PendingEvaluation(run_dir)
     try:
         if phase == "eval":
-            result = phase_eval(cfg, task, robot, run_dir, demo, logger, record, pending)
+            result = phase_eval(cfg, task, robot, run_dir, demo, logger, record, pending, method)
         else:
             result = phase_oracle(cfg, task, robot, demo)
-        method = record.get("method", method_name(cfg))
-        paper = paper_success(method, task.name, demo.num_stages) \
+        key = record.get("method", method_name(cfg))
+        paper = paper_success(key, task.name, demo.num_stages) \
             if result["kind"] == "eval" else None
         main = (result["clean"] and "success_rate" not in record
-                and (result["kind"] == "oracle") == (method == "oracle"))
+                and (result["kind"] == "oracle") == (key == "oracle"))
         evaluation = {
-            **result, "task": task.name, "method": method if result["kind"] == "eval" else "oracle",
+            **result, "task": task.name, "method": key if result["kind"] == "eval" else "oracle",
             "run": {k: record.get(k) for k in ("task", "method", "collector", "network", "head",
                                                 "seed", "budget", "overrides")},
             "eval_seed": cfg.eval.seed, "command_overrides": overrides, "main": main,
@@ -339,7 +340,7 @@ def _evaluate(cfg: Config, task, robot, run_dir: Path, demo: Demo, logger, recor
         pending.discard()
         raise
     log.info("evaluation record: %s", run_dir / "evals" / eval_id)
-    shown = "oracle" if result["kind"] == "oracle" else method_label(method)
+    shown = "oracle" if result["kind"] == "oracle" else method_label(key)
     print_table(task.name, shown, result, paper, cfg.budget.name)
     if not main:
         return {"evaluation": eval_id}

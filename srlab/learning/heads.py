@@ -15,6 +15,8 @@ checkpoint key.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
+
 import numpy as np
 import torch
 from torch import nn
@@ -22,8 +24,9 @@ from torch import nn
 POSE_TRANSFORMS = ("linear", "log")
 
 
-class ReachHead(nn.Module):
-    """The common part: the scalings, and the norm clip of the proportional law.
+class ReachHead(nn.Module, ABC):
+    """The common part: the scalings, and the norm clip of the proportional law; a head gives
+    the five abstract methods below.
 
     ``limits`` (m/s x3, rad/s) scale the [-1, 1] action; ``gains`` (linear, yaw) are the
     labels' proportional gains; ``tolerance`` (m, deg) is the task's reached tolerance."""
@@ -42,27 +45,27 @@ class ReachHead(nn.Module):
         speed = linear.norm(dim=-1, keepdim=True).clamp_min(1e-12)
         return linear * (self.limits[0] / speed).clamp(max=1.0)
 
+    @abstractmethod
     def fitted(self, raw: torch.Tensor) -> torch.Tensor:
         """pi_j's raw output -> what its loss compares with :meth:`target`."""
-        raise NotImplementedError
 
+    @abstractmethod
     def target(self, action: torch.Tensor, relative_pose: torch.Tensor) -> torch.Tensor:
         """The regression target from a batch's ``action`` and ``relative_pose`` labels."""
-        raise NotImplementedError
 
+    @abstractmethod
     def implied_pose(self, fitted: torch.Tensor) -> torch.Tensor:
         """(..., 4) the bottleneck pose (m, rad, gripper frame) that ``fitted`` stands for."""
-        raise NotImplementedError
 
+    @abstractmethod
     def outputs(self, raw: torch.Tensor, reached: torch.Tensor | None) -> dict[str, torch.Tensor]:
         """(B, S, 4) pi_j outputs and (B, S) r_j logits (None without r_j nets) ->
         ``action`` (B, S, 4) in [-1, 1] and ``reached_logits`` (B, S), and any more."""
-        raise NotImplementedError
 
+    @abstractmethod
     def with_height(self, out: dict, dz: torch.Tensor) -> dict:
         """``out`` (of :meth:`outputs`) with the bottleneck's height above the gripper ``dz``
         ((B, S), m) put in place of the networks' view of it."""
-        raise NotImplementedError
 
 
 class VelocityHead(ReachHead):

@@ -36,7 +36,6 @@ for _name in ("lightning.pytorch", "lightning.fabric"):
     logging.getLogger(_name).setLevel(logging.WARNING)
 POLICY_FILE = "policy.ckpt"
 RESUME_FILE = Path("checkpoints") / "last.ckpt"
-BEST_FILE = Path("checkpoints") / "best.ckpt"  # with network.select=near_error
 
 
 class CheckpointError(ValueError):
@@ -108,7 +107,7 @@ def train(cfg: Config, run_dir: Path, num_stages: int, logger=None) -> dict:
     selector = None
     if cfg.network.select == "near_error":
         selector = ModelCheckpoint(
-            dirpath=resume.parent, filename=BEST_FILE.stem, monitor="val/near_error_mm",
+            dirpath=resume.parent, filename="best", monitor="val/near_error_mm",
             mode="min", save_top_k=1, enable_version_counter=False)
         callbacks.append(selector)
     trainer = L.Trainer(
@@ -137,10 +136,9 @@ def train(cfg: Config, run_dir: Path, num_stages: int, logger=None) -> dict:
         raise KeyboardInterrupt
     seconds = time.perf_counter() - start
     chosen = {"epoch": trainer.current_epoch - 1, "rule": cfg.network.select}
-    best = run_dir / BEST_FILE
-    if selector is not None and best.exists():
+    if selector is not None and selector.best_model_path:
         # (no validation frames near a bottleneck, no such epoch: the last is kept)
-        state = torch.load(best, map_location="cpu", weights_only=False)
+        state = torch.load(selector.best_model_path, map_location="cpu", weights_only=False)
         module.load_state_dict(state["state_dict"])
         chosen.update(epoch=int(state["epoch"]), val_near_error_mm=float(selector.best_model_score))
     trainer.save_checkpoint(run_dir / POLICY_FILE, weights_only=True)

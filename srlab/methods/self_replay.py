@@ -51,8 +51,6 @@ def make_controller(cfg, networks, demo) -> SelfReplayController:
 
 
 class SelfReplay(Method):
-    phases = ("demo", "collect", "train")
-
     def key(self, cfg) -> str:
         return f"{self.cfg.name}_{cfg.collector.name}"
 
