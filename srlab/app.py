@@ -256,7 +256,7 @@ def run(cfg: Config, run_dir: Path, overrides: list[str] | None = None) -> dict:
     method = make_method(cfg)
     has = method_phases(cfg, method)
     check_fits_run(cfg, record, run_dir)
-    check_inputs(cfg, task, run_dir, record)
+    check_inputs(cfg, task, run_dir, record, trains="train" in has)
     source = data_source(cfg, record, run_dir)
     if source is not None:
         record = bring_data(cfg, run_dir, overrides, *source)

@@ -103,8 +103,10 @@ def check_fits_run(cfg: Config, record: dict, run_dir: Path) -> None:
                           "hydra.run.dir")
 
 
-def check_inputs(cfg: Config, task, run_dir: Path, record: dict) -> None:
-    """Every input the command's phases need is on disk and readable (else one line)."""
+def check_inputs(cfg: Config, task, run_dir: Path, record: dict, trains: bool = True) -> None:
+    """Every input the command's phases need is on disk and readable (else one line).
+    ``trains``: the run's method has a train phase (a method without one needs no
+    ``policy.ckpt`` to be evaluated)."""
     first = "demo" if cfg.phase in ("all", "oracle") else cfg.phase
     if first in ("collect", "eval"):
         load_demo(task, run_dir)
@@ -113,7 +115,7 @@ def check_inputs(cfg: Config, task, run_dir: Path, record: dict) -> None:
     if first == "train" and "collection" not in record and cfg.data_from is None:
         raise MissingInput(f"{run_dir / 'dataset'}: no complete collection; run phase=collect "
                            "first")
-    if first == "eval":
+    if first == "eval" and trains:
         if not (run_dir / POLICY_FILE).exists():
             raise MissingInput(f"{run_dir / POLICY_FILE}: no trained networks; run phase=train "
                                "first")

@@ -3,8 +3,15 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Optional
 
 from omegaconf import MISSING
+
+from srlab.config.base import require
+
+FLOWS = ("dis", "farneback")
+GOAL_BACKGROUNDS = ("fill", "keep")
+SERVO_HEIGHTS = ("fit", "demo")
 
 
 @dataclass
@@ -13,3 +20,86 @@ class MethodConfig:
 
     _target_: str = MISSING
     name: str = MISSING
+
+
+@dataclass
+class ServoConfig(MethodConfig):
+    """A one-demo servoing baseline (srlab/methods/servo.py): per stage, servo on the demo's
+    bottleneck image until the estimated offset is inside the thresholds, then replay."""
+
+    # The proportional law on the estimated offset (1/s), as the collector's labels.gain_*.
+    gain_linear: float = 4.0
+    gain_yaw: float = 3.0
+    # Replay once the estimated offset is within these (m, deg); null: the task's reached
+    # tolerance (task.reached_position, task.reached_yaw_deg).
+    reached_position: Optional[float] = None
+    reached_yaw_deg: Optional[float] = None
+    # A stage not reached in this many control steps is replayed where the gripper is.
+    max_steps_per_stage: int = 200
+    # The 64x64 wrist images are upsampled this many times before flow or keypoints.
+    upsample: int = 4
+
+    def __post_init__(self) -> None:
+        require(self.gain_linear > 0, "method.gain_linear", "must be > 0")
+        require(self.gain_yaw > 0, "method.gain_yaw", "must be > 0")
+        require(self.reached_position is None or self.reached_position > 0,
+                 "method.reached_position", "must be > 0 or null")
+        require(self.reached_yaw_deg is None or self.reached_yaw_deg > 0,
+                 "method.reached_yaw_deg", "must be > 0 or null")
+        require(self.max_steps_per_stage > 0, "method.max_steps_per_stage", "must be > 0")
+        require(1 <= self.upsample <= 8, "method.upsample", "must be in [1, 8]")
+
+
+@dataclass
+class FlowControlConfig(ServoConfig):
+    """FlowControl (srlab/methods/flowcontrol.py): dense flow, depth, a robust rigid fit."""
+
+    flow: str = "dis"
+    # The demo frame's pixels off the mark: fill (painted the table's colour) | keep.
+    goal_background: str = "fill"
+    ransac_iterations: int = 64
+    inlier_distance: float = 0.005  # m
+    refinements: int = 2
+    # A flow vector whose ends differ more in colour (RGB distance, 0..441) is dropped.
+    max_colour_difference: float = 40.0
+    # Fewer correspondences with depth, or a smaller inlier fraction: lost.
+    min_points: int = 16
+    min_inlier_fraction: float = 0.3
+    # Where the offset's z comes from: fit (the flow and depth) | demo (the demo's height
+    # against the gripper's own, kinematics; FlowControl's code).
+    height: str = "fit"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        require(self.flow in FLOWS, "method.flow", f"one of {', '.join(FLOWS)}, got {self.flow!r}")
+        require(self.goal_background in GOAL_BACKGROUNDS, "method.goal_background",
+                 f"one of {', '.join(GOAL_BACKGROUNDS)}, got {self.goal_background!r}")
+        require(self.ransac_iterations > 0, "method.ransac_iterations", "must be > 0")
+        require(self.inlier_distance > 0, "method.inlier_distance", "must be > 0")
+        require(self.refinements >= 0, "method.refinements", "must be >= 0")
+        require(self.max_colour_difference > 0, "method.max_colour_difference", "must be > 0")
+        require(self.min_points >= 3, "method.min_points", "must be >= 3")
+        require(0 <= self.min_inlier_fraction <= 1, "method.min_inlier_fraction",
+                 "must be in [0, 1]")
+        require(self.height in SERVO_HEIGHTS, "method.height",
+                 f"one of {', '.join(SERVO_HEIGHTS)}, got {self.height!r}")
+
+
+@dataclass
+class SiftConfig(ServoConfig):
+    """SIFT servoing (srlab/methods/sift.py): keypoint matches, a robust similarity fit."""
+
+    # The demo frame's keypoints only on the operator's mark (the reference object).
+    mark: bool = True
+    mark_margin: int = 2  # pixels round the mark (of the 64x64 image)
+    ratio: float = 0.8  # Lowe's ratio test
+    ransac_threshold: float = 1.0  # pixels of the 64x64 image
+    # Fewer ratio-test matches or RANSAC inliers: lost.
+    min_matches: int = 3
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        require(self.mark_margin >= 0, "method.mark_margin", "must be >= 0")
+        require(0 < self.ratio <= 1, "method.ratio", "must be in (0, 1]")
+        require(self.ransac_threshold > 0, "method.ransac_threshold", "must be > 0")
+        require(self.min_matches >= 2, "method.min_matches", "must be >= 2")

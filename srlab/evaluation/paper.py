@@ -1,7 +1,10 @@
 """The Self-Replay paper's numbers (real robot, success %), to print beside ours, keyed by
 the method's name in results.json (:meth:`srlab.methods.method.Method.key`)."""
 
+TASKS = ("cup", "fork", "stack", "cut", "insert", "push", "pan", "hammer")
 TABLE1 = {
+    "flowcontrol": dict(zip(TASKS, (40, 24, 13, 5, 6, 13, 12, 18))),
+    "sift": dict(zip(TASKS, (8, 0, 0, 0, 0, 0, 0, 3))),
     "self_replay_random": {"cup": 83, "fork": 63, "stack": 58, "cut": 57, "insert": 77, "push": 63,
                "pan": 62, "hammer": 62},
     "self_replay_active": {"cup": 88, "fork": 83, "stack": 73, "cut": 73, "insert": 73, "push": 77,

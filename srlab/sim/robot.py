@@ -8,7 +8,7 @@ and friction. The camera is rigidly mounted on the gripper, so it moves with it.
 Frames and shapes:
     pose:     (4,) world frame, (x, y, z, yaw) of the tool centre point (TCP).
     action:   (5,) gripper frame, (v_x, v_y, v_z [m/s], v_yaw [rad/s], grip), grip > 0.5 closes.
-    image:    (H, W, 3) uint8, the wrist camera.
+    image:    (H, W, 3) uint8, the wrist camera; depth (H, W) float32, m along its axis.
 """
 
 from __future__ import annotations
@@ -56,6 +56,7 @@ class MujocoGripper:
         self._camera = self.model.camera(f"{PREFIX}wrist").id
         self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
         self._segmenter: Optional[mujoco.Renderer] = None
+        self._depth: Optional[mujoco.Renderer] = None
         self._low = np.asarray(cfg.workspace_low, float)
         self._high = np.asarray(cfg.workspace_high, float)
         self._fatal = [getattr(mujoco.mjtWarning, w) for w in _FATAL_WARNINGS]
@@ -313,6 +314,28 @@ class MujocoGripper:
         blocks = image.reshape(size, factor, size, factor, 3).sum(axis=(1, 3), dtype=np.uint32)
         return ((blocks + factor * factor // 2) // (factor * factor)).astype(np.uint8)
 
+    def observe_depth(self) -> np.ndarray:
+        """(H, W) float32 wrist-camera depth (m along the optical axis), at image_size with one
+        sample per pixel: an RGB-D wrist camera's depth, for methods that need it."""
+        size = self.cfg.image_size
+        if self._depth is None:
+            use_egl_if_headless()
+            self._depth = mujoco.Renderer(self.model, size, size)
+            self._depth.enable_depth_rendering()
+            # (the scenes render neither; kept off here too should one ever turn them on)
+            self._depth.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+            self._depth.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+        self._depth.update_scene(self.data, camera=self._camera)
+        return self._depth.render().astype(np.float32)
+
+    def wrist_camera(self) -> tuple[float, np.ndarray]:
+        """(fovy in degrees, (4, 4) the camera's pose in the gripper frame): camera axes as
+        MuJoCo's (x right, y up, looking along -z), images' rows top first."""
+        rotation, pose = np.zeros(9), np.eye(4)
+        mujoco.mju_quat2Mat(rotation, self.model.cam_quat[self._camera])
+        pose[:3, :3], pose[:3, 3] = rotation.reshape(3, 3), self.model.cam_pos[self._camera]
+        return float(self.model.cam_fovy[self._camera]), pose
+
     def pixel_bodies(self) -> np.ndarray:
         """(H, W) int wrist-camera segmentation: each pixel's root body id (a part counts with
         the placed object it hangs from, as a button with its base; 0 the table, -1 none)."""
@@ -350,9 +373,10 @@ class MujocoGripper:
         for r in self._renderers.values():
             r.close()
         self._renderers.clear()
-        if self._segmenter is not None:
-            self._segmenter.close()
-            self._segmenter = None
+        for attr in ("_segmenter", "_depth"):
+            if getattr(self, attr) is not None:
+                getattr(self, attr).close()
+                setattr(self, attr, None)
 
     def offset_pose(self, frame_body: str, offset: np.ndarray) -> np.ndarray:
         """World pose of ``offset`` given in the frame of ``frame_body``."""
