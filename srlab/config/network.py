@@ -74,6 +74,9 @@ class NetworkConfig:
     # overlap is moved on its own (srlab.learning.datamodule.shuffle_groups): the one scene's
     # arrangement of the groups then tells no stage. 0: off (the paper).
     stage_shuffle: float = 0.0
+    # The stage net sees the frame area-averaged by this factor (2: 32x32 of the 64x64 frame,
+    # a quarter of its convolutions); 1: the frame itself (the paper). Per-net encoders only.
+    stage_downsample: int = 1
 
     def __post_init__(self) -> None:
         require(self.lr > 0, "network.lr", "must be > 0")
@@ -96,6 +99,9 @@ class NetworkConfig:
         require(0 <= self.colour_jitter < 1, "network.colour_jitter", "must be in [0, 1)")
         require(0 <= self.distractors <= 1, "network.distractors", "must be in [0, 1]")
         require(0 <= self.stage_shuffle <= 1, "network.stage_shuffle", "must be in [0, 1]")
+        require(self.stage_downsample >= 1, "network.stage_downsample", "must be >= 1")
+        require(self.stage_downsample == 1 or not self.shared_encoder, "network.stage_downsample",
+                "needs per-net encoders (network=dsae)")
         require(self.reached_agreement >= 0, "network.reached_agreement", "must be >= 0")
         require(self.reached_frames >= 1, "network.reached_frames", "must be >= 1")
         require(self.stage_back_steps >= 1, "network.stage_back_steps", "must be >= 1")

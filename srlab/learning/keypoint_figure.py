@@ -23,7 +23,9 @@ def keypoint_figure(module, images: np.ndarray | torch.Tensor, net: str = "stage
     was_training = module.training
     module.eval()
     try:
-        keypoints, reconstruction = encoder(module.images_to_input(frames))
+        images = module.images_to_input(frames)
+        keypoints, reconstruction = encoder(module.stage_input(images) if net == "stage"
+                                            else images)
     finally:
         module.train(was_training)
     n, h, w, _ = frames.shape

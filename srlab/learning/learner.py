@@ -91,13 +91,17 @@ class SelfReplayModule(L.LightningModule):
         limits: tuple = (0.1, 0.1, 0.1, 0.8),
         tolerance: tuple = (0.005, 10.0),
         reached_sharpness: float = 8.0,
+        stage_downsample: int = 1,
     ):
         """``head``: the reach nets' head, a config node (``_target_`` a
         :class:`srlab.learning.heads.ReachHead` and its settings), or "velocity" (the paper) /
         "pose" with ``pose_scale``, ``pose_transform`` and ``reached_sharpness`` (see
         :class:`srlab.learning.heads.PoseHead`); it is built with ``limits`` (m/s x3, rad/s),
         ``gains`` (linear, yaw) and ``tolerance`` (m, deg). ``encoder``: every net's encoder,
-        a config node built with ``keypoints`` and ``image_size`` (None: :class:`DSAE`)."""
+        a config node built with ``keypoints`` and ``image_size`` (None: :class:`DSAE`).
+        ``stage_downsample``: the stage net sees the frame area-averaged by this factor (2: a
+        32x32 image from a 64x64 one, a quarter of its convolutions; which stage a frame is in
+        shows in what is held and where, not in millimetres); 1: the frame itself."""
         super().__init__()
         self.save_hyperparameters()
         self._slope_sums: torch.Tensor | None = None  # (validation only)
@@ -105,6 +109,12 @@ class SelfReplayModule(L.LightningModule):
             raise ValueError(f"num_stages must be >= 1, got {num_stages}")
         self.num_stages = num_stages
         self.shared_encoder = shared_encoder
+        if stage_downsample < 1 or image_size % stage_downsample:
+            raise ValueError(f"stage_downsample must be a positive divisor of the image size "
+                             f"{image_size}, got {stage_downsample}")
+        if shared_encoder and stage_downsample != 1:
+            raise ValueError("stage_downsample needs per-net encoders (shared_encoder=False)")
+        self.stage_downsample = stage_downsample
         self.reach_head: ReachHead = instantiate(
             head_node(head, pose_scale, pose_transform, reached_sharpness),
             limits=limits, gains=gains, tolerance=tolerance, _convert_="all")
@@ -117,7 +127,8 @@ class SelfReplayModule(L.LightningModule):
         encoder_names = (SHARED,) if shared_encoder else self.nets
         node = encoder or DEFAULT_ENCODER
         self.encoders = nn.ModuleDict({
-            name: instantiate(node, keypoints=keypoints, image_size=image_size, _convert_="all")
+            name: instantiate(node, keypoints=keypoints, _convert_="all",
+                              image_size=image_size // (stage_downsample if name == "stage" else 1))
             for name in encoder_names})
         self.heads = nn.ModuleDict(
             {name: MLPHead(2 * keypoints, dim, hidden) for name, dim in out_dims.items()})
@@ -142,6 +153,11 @@ class SelfReplayModule(L.LightningModule):
             images = images.unsqueeze(0)
         return images.to(self.device).permute(0, 3, 1, 2).float().div_(255)
 
+    def stage_input(self, images: torch.Tensor) -> torch.Tensor:
+        """The stage net's input from a float (B, 3, H, W) batch (``stage_downsample``)."""
+        factor = self.stage_downsample
+        return images if factor == 1 else F.avg_pool2d(images, factor)
+
     def forward(self, images: torch.Tensor) -> dict[str, torch.Tensor]:
         """Every net on every frame.
 
@@ -152,7 +168,9 @@ class SelfReplayModule(L.LightningModule):
             keypoints = self.encoders[SHARED].encode(images).flatten(1)
             features = dict.fromkeys(self.nets, keypoints)
         else:
-            features = {net: self.encoders[net].encode(images).flatten(1) for net in self.nets}
+            features = {net: self.encoders[net].encode(
+                self.stage_input(images) if net == "stage" else images).flatten(1)
+                for net in self.nets}
         stages = range(self.num_stages)
         raw = torch.stack([self.heads[reach_net(j)](features[reach_net(j)]) for j in stages], 1)
         reached = None
@@ -188,6 +206,7 @@ class SelfReplayModule(L.LightningModule):
             stage_images = images
             if "stage_image" in batch:
                 stage_images = self.images_to_input(batch["stage_image"])
+            stage_images = self.stage_input(stage_images)
             stage_features = encode("stage", stage_images,
                                     self.encoder("stage").recon_target(stage_images))
         stage_logits = self.heads["stage"](stage_features)

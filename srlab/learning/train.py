@@ -74,7 +74,7 @@ def module_kwargs(cfg: Config) -> dict:
     net, head = cfg.network, cfg.head
     return dict(
         keypoints=cfg.task.keypoints, shared_encoder=net.shared_encoder, lr=net.lr,
-        lr_schedule=net.lr_schedule,
+        lr_schedule=net.lr_schedule, stage_downsample=net.stage_downsample,
         weight_decay=net.weight_decay, recon_weight=net.recon_weight,
         reached_pos_weight=net.reached_pos_weight, hidden=tuple(net.hidden),
         image_size=cfg.robot.image_size, head=head.node(), encoder=dict(net.encoder),

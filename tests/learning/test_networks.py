@@ -182,6 +182,29 @@ def test_training_learns_reach_and_stage_on_squares():
     assert 0 <= final["val/reached_recall"] <= 1 and 0 <= final["val/reached_acc"] <= 1
 
 
+@pytest.mark.filterwarnings("ignore:You defined a `validation_step` but have no:UserWarning")
+def test_a_downsampled_stage_net_sees_the_averaged_frame_and_still_tells_stages_apart():
+    torch.manual_seed(0)
+    module = SelfReplayModule(num_stages=2, keypoints=8, image_size=32, stage_downsample=2)
+    assert module.encoder("stage").soft_argmax.height == 8
+    assert module.encoder(reach_net(0)).soft_argmax.height == 16
+    images = module.images_to_input(random_batch(2, [0, 1, 1], size=32)["image"])
+    with torch.no_grad():
+        averaged = images.reshape(3, 3, 16, 2, 16, 2).mean(dim=(3, 5))
+        expected = module.heads["stage"](module.encoder("stage").encode(averaged).flatten(1))
+        torch.testing.assert_close(module(images)["stage_logits"], expected)
+    rng = np.random.default_rng(0)
+    train = DataLoader(FrameDataset(square_frames(2048, rng)), batch_size=32, shuffle=True)
+    val = DataLoader(FrameDataset(square_frames(256, rng)), batch_size=128)
+    trainer = quiet_trainer(max_steps=200)
+    trainer.fit(module, train)
+    (final,) = trainer.validate(module, val, verbose=False)
+    assert final["val/stage_acc"] > 0.9
+    for bad in (dict(stage_downsample=3), dict(stage_downsample=2, shared_encoder=True)):
+        with pytest.raises(ValueError, match="stage_downsample"):
+            SelfReplayModule(num_stages=2, keypoints=4, image_size=32, **bad)
+
+
 def test_same_seed_same_predictions():
     batch = random_batch(2, [0, 1, 1, 0], seed=3)
 
@@ -254,6 +277,8 @@ def test_keypoint_figure():
     assert keypoint_figure(module, images[0]).shape == (256, 768, 3)
     with pytest.raises(ValueError, match="unknown net"):
         keypoint_figure(module, images, net="reach_5")
+    downsampled = SelfReplayModule(num_stages=2, keypoints=6, stage_downsample=2)
+    assert keypoint_figure(downsampled, images[0]).shape == (256, 768, 3)
 
 
 def test_log_pose_transform_round_trips_and_weighs_millimetres_near_the_bottleneck():
