@@ -175,6 +175,21 @@ def test_far_starts_turn_as_the_yaw_distribution_says(world, distribution, share
     assert abs(np.mean(turn < 60) - share_inside_half) < 0.04
 
 
+def test_a_share_of_near_starts_turns_in_place(world):
+    cfg, task, robot = world("task=fork", "collector=random", "collector.near_fraction=1",
+                             "collector.near_turn_share=0.5")
+    demo = ScriptedOperator(task, robot).demonstrate(task.sample_placement(demo_rng(0)), 0)
+    collector = RandomCollector(cfg.collector, cfg.labels, task, robot, demo, None, 1, 0)
+    bottleneck = demo.bottleneck_poses[0]
+    starts = np.array([collector.sample_start(0, k) for k in range(1000)])
+    at_place = (np.abs(starts[:, :2] - bottleneck[:2]) <= cfg.collector.near_turn_xy + 1e-9).all(1) \
+        & (starts[:, 2] - bottleneck[2] <= 0.01 + 1e-9)
+    # half of the starts in place, and a few of the others fall there by chance
+    assert 0.48 < at_place.mean() < 0.56
+    turn = np.degrees(np.abs(wrap_angle(starts[at_place, 3] - bottleneck[3])))
+    assert turn.max() <= 20 and np.mean(turn > 10) > 0.4  # as far as fork's near range
+
+
 @pytest.mark.parametrize("share", [0.0, 0.25])
 def test_a_share_of_near_starts_is_turned_round(world, share):
     cfg, task, robot = world("task=fork", "collector=random", "collector.near_fraction=1",

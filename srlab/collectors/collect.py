@@ -121,6 +121,10 @@ class RandomCollector:
         else:
             spread = rng.uniform(-0.5, 0.5)
         yaw = bottleneck[3] + spread * math.radians(yaw_range)
+        if not far and cfg.near_turn_share and rng.random() < cfg.near_turn_share:
+            # At the bottleneck's place, turned: the return turns in place (see the config).
+            xy = bottleneck[:2] + rng.uniform(-1, 1, 2) * cfg.near_turn_xy
+            z = bottleneck[2] + rng.uniform(0, 0.01)
         if not far and cfg.near_flip_share and rng.random() < cfg.near_flip_share:
             # Beside the bottleneck turned by a half turn: what a reach that would arrive
             # flipped sees, labelled with its true yaw (references that look alike turned round).

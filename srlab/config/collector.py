@@ -45,6 +45,13 @@ class CollectorConfig:
     # beside the bottleneck of a reach that arrives turned round, which the near range never
     # shows (insert's hole block and fork's holder change 10 and 45 pixels when turned round).
     near_flip_share: float = 0.0
+    # This share of the near starts (0: none, as before) within +-near_turn_xy of the
+    # bottleneck's x, y and 1 cm of its height, turned as far as the near range: a return that
+    # turns in place. Returns that converge in position and yaw together only ever show the
+    # bottleneck's view with its yaw already right (fork: 90% of frames within 4 mm of it
+    # are within 2.4 degrees), so nothing teaches the nets a small turn seen from there.
+    near_turn_share: float = 0.0
+    near_turn_xy: float = 0.003  # m, half extent
     # The first this many returns of every stage after the first start where the previous
     # stage's replayed interaction left the gripper (the first exactly there, the others
     # within half the near box): the state a test episode begins the stage in.
@@ -85,6 +92,8 @@ class CollectorConfig:
         require(self.near_yaw_deg is None or 0 <= self.near_yaw_deg <= 360,
                  "collector.near_yaw_deg", "must be in [0, 360] or null")
         require(0 <= self.near_flip_share <= 1, "collector.near_flip_share", "must be in [0, 1]")
+        require(0 <= self.near_turn_share <= 1, "collector.near_turn_share", "must be in [0, 1]")
+        require(0 <= self.near_turn_xy <= 0.02, "collector.near_turn_xy", "must be in [0, 0.02] m")
         require(0 <= self.near_z_below <= 0.03, "collector.near_z_below", "must be in [0, 0.03] m")
         require(self.interaction_end_starts >= 0, "collector.interaction_end_starts",
                  "must be >= 0")
