@@ -334,6 +334,7 @@ def _evaluate(cfg: Config, task, robot, run_dir: Path, demo: Demo, logger, recor
             "test_time_config": {k: v for k, v in flat(config_dict(cfg)).items()
                                  if is_test_time(k) and not k.startswith(("phase", "logger"))},
             "paper_success_rate": paper, "created": now(), "code_version": code_version(),
+            "effort": method.effort(cfg, record) if result["kind"] == "eval" else None,
             "wall_time_s": time.perf_counter() - start}
         eval_id = pending.commit(evaluation)
     except BaseException:
@@ -345,7 +346,7 @@ def _evaluate(cfg: Config, task, robot, run_dir: Path, demo: Demo, logger, recor
     if not main:
         return {"evaluation": eval_id}
     keep = ("episodes", "successes", "success_rate", "wilson_95", "per_episode",
-            "perturbations", "eval_seed", "paper_success_rate")
+            "perturbations", "eval_seed", "paper_success_rate", "effort")
     part = {k: evaluation[k] for k in keep}
     if phase == "oracle":
         part["oracle"] = {k: evaluation[k] for k in ("episodes", "successes", "success_rate",

@@ -39,6 +39,12 @@ def test_smoke_main_job_writes_complete_results(tmp_path):
     assert set(r["dataset_size_per_stage"]) == {"0", "1"}
     assert all(n > 0 for n in r["dataset_size_per_stage"].values())
     assert r["robot_time_collecting_s"] > 0
+    # What the run cost: one demo of its steps at 20 Hz, one scene set up, the robot's own time
+    # and the frames it trained on.
+    assert r["effort"] == {"demonstrations": 1, "operator_demo_s": r["demo"]["steps"] / 20,
+                           "resets": 1, "supervised_exploration_s": 0.0,
+                           "robot_collection_s": r["robot_time_collecting_s"],
+                           "datapoints": r["training"]["train_frames"]}
     for episode in r["per_episode"]:
         assert PER_EPISODE_KEYS <= set(episode)
         for a in episode["alignments"]:

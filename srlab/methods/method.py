@@ -34,6 +34,18 @@ class Method(ABC):
         """The method's name in results.json, summaries and the paper lookup."""
         return self.cfg.name
 
+    def effort(self, cfg, record: dict) -> dict:
+        """What the run cost a person and the robot, for the paper's time- and sample-efficiency
+        plots, from ``record`` (the run's results.json so far): the operator's demonstrations
+        and their seconds at the control rate, the scenes a person set up (``resets``),
+        seconds a person watched over exploration, the robot's own seconds collecting, and
+        the datapoints trained on. A method with more demos or its own data overrides it."""
+        steps = record.get("demo", {}).get("steps", 0)
+        return {"demonstrations": 1, "operator_demo_s": steps / cfg.robot.control_hz,
+                "resets": 1, "supervised_exploration_s": 0.0,
+                "robot_collection_s": float(record.get("robot_time_collecting_s", 0.0)),
+                "datapoints": int(record.get("training", {}).get("train_frames", 0))}
+
     @abstractmethod
     def policy(self, cfg, task, robot, run_dir: Path, demo) -> Policy:
         """The policy evaluated on ``robot`` (the evaluation's, which may hold distractors)."""

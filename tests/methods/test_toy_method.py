@@ -73,6 +73,8 @@ def test_the_main_job_runs_the_toy_method_from_its_config(tmp_path):
     r = json.loads((tmp_path / "results.json").read_text())
     assert r["method"] == "demo_poses" and set(r["wall_time_s"]) == {"demo", "eval"}
     assert "collection" not in r and "training" not in r and r["paper_success_rate"] is None
+    assert r["effort"]["demonstrations"] == 1 and r["effort"]["datapoints"] == 0
+    assert r["effort"]["operator_demo_s"] == r["demo"]["steps"] / 20 > 0
     assert len(r["per_episode"]) == 3
     # New placements: the demo's world poses are off the true bottlenecks, and the records say
     # by how much wherever the toy replayed.
