@@ -13,6 +13,10 @@ import numpy as np
 DEMO, TEST, COLLECT, TRAIN, ORACLE_ERROR, DISTRACTORS, DISTURBANCE = 0, 1, 2, 3, 7, 8, 9
 REGRASP = 12  # sub-stream of COLLECT for the re-grasps' offsets (active.py's is 11)
 RETURN_NOISE = 13  # sub-stream of COLLECT for the disturbances of collector.return_noise
+# The behavioural-cloning baseline: its operator demonstrations (demo k's scene configuration
+# from (seed, BC_DEMOS, 0, k, attempt), apart from the run's own demo and the test set) and
+# the demos it holds out for validation (seed, BC_DEMOS, 1).
+BC_DEMOS = 14
 
 
 def generator(*key: int) -> np.random.Generator:
@@ -21,6 +25,17 @@ def generator(*key: int) -> np.random.Generator:
 
 def demo_rng(seed: int) -> np.random.Generator:
     return generator(seed, DEMO)
+
+
+def bc_demo_rng(seed: int, demo: int, attempt: int = 0) -> np.random.Generator:
+    """The scene configuration of the BC baseline's ``demo``-th demonstration (``attempt``:
+    the operator's retry after a failed one, a configuration of its own)."""
+    return generator(seed, BC_DEMOS, 0, demo, attempt)
+
+
+def bc_split_rng(seed: int) -> np.random.Generator:
+    """Which of the BC baseline's demos are held out for validation."""
+    return generator(seed, BC_DEMOS, 1)
 
 
 def eval_rng(eval_seed: int, episode: int) -> np.random.Generator:

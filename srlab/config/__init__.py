@@ -9,7 +9,7 @@ from srlab.config.collector import ActiveCollectorConfig, CollectorConfig
 from srlab.config.compose import (
     check_known_keys, compose_config, group_options, register_configs, validate,
 )
-from srlab.config.method import FlowControlConfig, MethodConfig, ServoConfig, SiftConfig
+from srlab.config.method import BCConfig, FlowControlConfig, MethodConfig, ServoConfig, SiftConfig
 from srlab.config.network import HeadConfig, NetworkConfig, PoseHeadConfig
 from srlab.config.robot import RobotConfig
 from srlab.config.run import (
@@ -19,7 +19,7 @@ from srlab.config.task import PlacementConfig, TaskConfig
 
 __all__ = [
     "CONF_DIR", "HEIGHT_SOURCES", "ORACLE_PARTS", "PHASES", "REPO_ROOT", "TABLE_HALF_EXTENTS",
-    "TASKS_DIR", "ActiveCollectorConfig", "BudgetConfig", "CollectorConfig", "Config",
+    "TASKS_DIR", "ActiveCollectorConfig", "BCConfig", "BudgetConfig", "CollectorConfig", "Config",
     "ConfigError", "EvalConfig", "FlowControlConfig", "HeadConfig", "LabelConfig",
     "LightingConfig", "LoggerConfig",
     "MethodConfig", "NetworkConfig", "PlacementConfig", "PoseHeadConfig", "RobotConfig",

@@ -103,3 +103,26 @@ class SiftConfig(ServoConfig):
         require(0 < self.ratio <= 1, "method.ratio", "must be in (0, 1]")
         require(self.ransac_threshold > 0, "method.ransac_threshold", "must be > 0")
         require(self.min_matches >= 2, "method.min_matches", "must be >= 2")
+
+
+@dataclass
+class BCConfig(MethodConfig):
+    """Behavioural cloning (srlab/methods/bc.py): ``demos`` operator demonstrations of the
+    whole task, each from a scene configuration of its own, and one network trained on them
+    to map the wrist image to the action. The network's architecture and optimiser are the
+    ``network`` group's (its encoder, hidden, lr, lr_schedule, weight_decay, recon_weight)."""
+
+    # The paper's BC-1 and BC-20 (Table 1); results name the method bc_<demos>.
+    demos: int = 20
+    # Share of the demos held out for validation, whole demos (none while fewer than one
+    # demo's worth: BC-1 trains on its one demo).
+    val_fraction: float = 0.1
+    # A demo the operator fails is set up again in a new configuration, at most this often.
+    max_attempts: int = 3
+
+    def __post_init__(self) -> None:
+        require(self.demos >= 1, "method.demos", f"must be >= 1, got {self.demos}")
+        require(0 <= self.val_fraction < 1, "method.val_fraction",
+                 f"must be in [0, 1), got {self.val_fraction}")
+        require(self.max_attempts >= 1, "method.max_attempts",
+                 f"must be >= 1, got {self.max_attempts}")

@@ -5,6 +5,9 @@ TASKS = ("cup", "fork", "stack", "cut", "insert", "push", "pan", "hammer")
 TABLE1 = {
     "flowcontrol": dict(zip(TASKS, (40, 24, 13, 5, 6, 13, 12, 18))),
     "sift": dict(zip(TASKS, (8, 0, 0, 0, 0, 0, 0, 3))),
+    # Behavioural cloning on 20 demos (method=bc method.demos=20, srlab/methods/bc.py); the
+    # paper gives no number for BC-1 (every baseline fails with one demo, the text says).
+    "bc_20": dict(zip(TASKS, (30, 25, 12, 7, 8, 25, 28, 42))),
     "self_replay_random": {"cup": 83, "fork": 63, "stack": 58, "cut": 57, "insert": 77, "push": 63,
                "pan": 62, "hammer": 62},
     "self_replay_active": {"cup": 88, "fork": 83, "stack": 73, "cut": 73, "insert": 73, "push": 77,

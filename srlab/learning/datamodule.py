@@ -245,7 +245,25 @@ class EpochShuffle(Sampler):
         return iter(generator(self.seed, TRAIN, 2, self.epoch).permutation(len(self.dataset)).tolist())
 
 
-class SelfReplayDataModule(L.LightningDataModule):
+class SplitDataModule(L.LightningDataModule):
+    """Loaders over a subclass's ``train_set`` and ``val_set`` with its ``batch_size`` and
+    ``seed``: training frames in an order keyed by the seed and the epoch (:class:`EpochShuffle`)."""
+
+    train_set: Dataset
+    val_set: Dataset
+    batch_size: int
+    seed: int
+
+    def train_dataloader(self) -> DataLoader:
+        return DataLoader(self.train_set, batch_size=self.batch_size,
+                          sampler=EpochShuffle(self.train_set, self.seed),
+                          drop_last=len(self.train_set) > self.batch_size)
+
+    def val_dataloader(self) -> DataLoader:
+        return DataLoader(self.val_set, batch_size=4 * self.batch_size)
+
+
+class SelfReplayDataModule(SplitDataModule):
     def __init__(self, dataset_dir: Path, labels: LabelConfig, limits: np.ndarray,
                  tolerance: tuple[float, float], batch_size: int, seed: int,
                  val_fraction: float = 0.1, augment: Augmentation = Augmentation()):
@@ -273,11 +291,3 @@ class SelfReplayDataModule(L.LightningDataModule):
                                       self.tolerance, self.augment, self.seed)
         self.val_set = FrameDataset(frames, np.flatnonzero(is_val), self.labels, self.limits,
                                     self.tolerance)
-
-    def train_dataloader(self) -> DataLoader:
-        return DataLoader(self.train_set, batch_size=self.batch_size,
-                          sampler=EpochShuffle(self.train_set, self.seed),
-                          drop_last=len(self.train_set) > self.batch_size)
-
-    def val_dataloader(self) -> DataLoader:
-        return DataLoader(self.val_set, batch_size=4 * self.batch_size)

@@ -28,7 +28,7 @@ from hydra.utils import instantiate
 from torch import nn
 
 from srlab.learning.heads import ReachHead
-from srlab.learning.networks import DSAE, MLPHead
+from srlab.learning.networks import DSAE, MLPHead, frames_to_input
 
 SHARED = "shared"
 NEAR_SLOPE_M = 0.004  # (m) frames this close to the bottleneck measure the estimate's slope
@@ -56,6 +56,21 @@ def reach_net(stage: int) -> str:
 
 def reached_net(stage: int) -> str:
     return f"reached_{stage}"
+
+
+def adam_with_schedule(module: L.LightningModule):
+    """Adam on ``module``'s ``hparams`` (``lr``, ``weight_decay``); with ``lr_schedule="cosine"``
+    and a Trainer, the rate decays along a cosine to 1% of ``lr`` over the fit's steps, so the
+    last epochs settle the fine precision that a constant rate keeps shaking."""
+    hparams = module.hparams
+    optimizer = torch.optim.Adam(module.parameters(), lr=hparams.lr,
+                                 weight_decay=hparams.weight_decay)
+    if hparams.lr_schedule != "cosine" or module._trainer is None:
+        return optimizer
+    steps = max(1, int(module.trainer.estimated_stepping_batches))
+    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=steps,
+                                                          eta_min=0.01 * hparams.lr)
+    return {"optimizer": optimizer, "lr_scheduler": {"scheduler": schedule, "interval": "step"}}
 
 
 class SelfReplayModule(L.LightningModule):
@@ -143,15 +158,7 @@ class SelfReplayModule(L.LightningModule):
 
     def images_to_input(self, images: np.ndarray | torch.Tensor) -> torch.Tensor:
         """uint8 (B, H, W, 3) or (H, W, 3) -> float (B, 3, H, W) in [0, 1], module's device."""
-        if isinstance(images, np.ndarray) and not images.flags.writeable:
-            # torch cannot wrap a read-only array without a warning; the copy is one small frame.
-            images = images.copy()
-        images = torch.as_tensor(images)
-        if images.dtype != torch.uint8:
-            raise TypeError(f"images must be uint8 as rendered, got {images.dtype}")
-        if images.dim() == 3:
-            images = images.unsqueeze(0)
-        return images.to(self.device).permute(0, 3, 1, 2).float().div_(255)
+        return frames_to_input(images, self.device)
 
     def stage_input(self, images: torch.Tensor) -> torch.Tensor:
         """The stage net's input from a float (B, 3, H, W) batch (``stage_downsample``)."""
@@ -343,16 +350,7 @@ class SelfReplayModule(L.LightningModule):
                                 weight_decay=self.hparams.weight_decay)
 
     def configure_optimizers(self):
-        """Adam; with ``lr_schedule="cosine"`` and a Trainer, the rate decays along a cosine to
-        1% of ``lr`` over the fit's steps, so the last epochs settle the fine precision that
-        a constant rate keeps shaking."""
-        optimizer = self.optimizer()
-        if self.hparams.lr_schedule != "cosine" or self._trainer is None:
-            return optimizer
-        steps = max(1, int(self.trainer.estimated_stepping_batches))
-        schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=steps,
-                                                              eta_min=0.01 * self.hparams.lr)
-        return {"optimizer": optimizer, "lr_scheduler": {"scheduler": schedule, "interval": "step"}}
+        return adam_with_schedule(self)
 
     @torch.no_grad()
     def predict(self, images: np.ndarray | torch.Tensor,

@@ -28,6 +28,20 @@ def _pixel_centres(n: int) -> torch.Tensor:
     return (2 * torch.arange(n, dtype=torch.float32) + 1) / n - 1
 
 
+def frames_to_input(images, device: torch.device) -> torch.Tensor:
+    """uint8 frames (B, H, W, 3) or (H, W, 3), numpy or torch, as rendered -> float
+    (B, 3, H, W) in [0, 1] on ``device``: what every network here takes."""
+    if hasattr(images, "flags") and not images.flags.writeable:
+        # torch cannot wrap a read-only array without a warning; the copy is one small frame.
+        images = images.copy()
+    images = torch.as_tensor(images)
+    if images.dtype != torch.uint8:
+        raise TypeError(f"images must be uint8 as rendered, got {images.dtype}")
+    if images.dim() == 3:
+        images = images.unsqueeze(0)
+    return images.to(device).permute(0, 3, 1, 2).float().div_(255)
+
+
 class SpatialSoftArgmax(nn.Module):
     """Expected image-plane location of each feature channel under a softmax over its pixels.
 

@@ -88,35 +88,28 @@ def build_module(cfg: Config, num_stages: int):
     return network_class(cfg)(num_stages=num_stages, **module_kwargs(cfg))
 
 
-def train(cfg: Config, run_dir: Path, num_stages: int, logger=None) -> dict:
-    """Fit the networks on ``run_dir/dataset``; returns training facts for results.json."""
-    L.seed_everything(cfg.seed, workers=True, verbose=False)
-    datamodule = SelfReplayDataModule(
-        run_dir / "dataset", cfg.labels,
-        velocity_limits(cfg.robot.max_linear_speed, cfg.robot.max_yaw_rate),
-        (cfg.task.reached_position, cfg.task.reached_yaw_deg), cfg.budget.batch_size, cfg.seed,
-        cfg.network.val_fraction, Augmentation.of(cfg.network))
-    module = build_module(cfg, num_stages)
+def save_policy(trainer: L.Trainer, run_dir: Path) -> None:
+    """The trained weights to ``run_dir/policy.ckpt``; the resume checkpoint is removed."""
+    trainer.save_checkpoint(run_dir / POLICY_FILE, weights_only=True)
+    shutil.rmtree((run_dir / RESUME_FILE).parent, ignore_errors=True)
+
+
+def resumable_fit(cfg: Config, run_dir: Path, module: L.LightningModule, datamodule,
+                  logger=None, callbacks=(), **trainer_kwargs) -> tuple[L.Trainer, float]:
+    """``budget.epochs`` of ``module`` on ``datamodule`` by a Lightning Trainer that keeps
+    ``run_dir/checkpoints/last.ckpt`` after every epoch and resumes from it when it exists;
+    a Ctrl-C anywhere raises KeyboardInterrupt. Returns the trainer and the fit's seconds."""
     resume = run_dir / RESUME_FILE
     # One file, last.ckpt, replaced after every epoch: enough to resume, and one copy on disk.
     checkpoint = ModelCheckpoint(dirpath=resume.parent, filename=resume.stem, save_top_k=1,
                                  enable_version_counter=False, every_n_epochs=1)
-    callbacks = [checkpoint, KeypointFigure(run_dir / "figures")]
-    if cfg.network.ema_decay:
-        callbacks.append(EMAWeightAveraging(decay=cfg.network.ema_decay))
-    selector = None
-    if cfg.network.select == "near_error":
-        selector = ModelCheckpoint(
-            dirpath=resume.parent, filename="best", monitor="val/near_error_mm",
-            mode="min", save_top_k=1, enable_version_counter=False)
-        callbacks.append(selector)
     trainer = L.Trainer(
         max_epochs=cfg.budget.epochs, logger=logger if logger is not None else False,
-        callbacks=callbacks,
+        callbacks=[checkpoint, *callbacks],
         deterministic=True, accelerator="auto", devices=1, default_root_dir=str(run_dir),
         log_every_n_steps=10, enable_model_summary=False, num_sanity_val_steps=0,
         # A bar on a terminal; in a log file its redraws would be thousands of lines.
-        enable_progress_bar=sys.stderr.isatty())
+        enable_progress_bar=sys.stderr.isatty(), **trainer_kwargs)
     if resume.exists():
         check_checkpoint(resume)
         log.info("training resumes from %s", resume)
@@ -134,15 +127,35 @@ def train(cfg: Config, run_dir: Path, num_stages: int, logger=None) -> dict:
         # A Ctrl-C that landed in a finaliser is printed and swallowed by Python, and the fit
         # went on; it was still asked for, so the networks are not written.
         raise KeyboardInterrupt
-    seconds = time.perf_counter() - start
+    return trainer, time.perf_counter() - start
+
+
+def train(cfg: Config, run_dir: Path, num_stages: int, logger=None) -> dict:
+    """Fit the networks on ``run_dir/dataset``; returns training facts for results.json."""
+    L.seed_everything(cfg.seed, workers=True, verbose=False)
+    datamodule = SelfReplayDataModule(
+        run_dir / "dataset", cfg.labels,
+        velocity_limits(cfg.robot.max_linear_speed, cfg.robot.max_yaw_rate),
+        (cfg.task.reached_position, cfg.task.reached_yaw_deg), cfg.budget.batch_size, cfg.seed,
+        cfg.network.val_fraction, Augmentation.of(cfg.network))
+    module = build_module(cfg, num_stages)
+    callbacks = [KeypointFigure(run_dir / "figures")]
+    if cfg.network.ema_decay:
+        callbacks.append(EMAWeightAveraging(decay=cfg.network.ema_decay))
+    selector = None
+    if cfg.network.select == "near_error":
+        selector = ModelCheckpoint(
+            dirpath=(run_dir / RESUME_FILE).parent, filename="best", monitor="val/near_error_mm",
+            mode="min", save_top_k=1, enable_version_counter=False)
+        callbacks.append(selector)
+    trainer, seconds = resumable_fit(cfg, run_dir, module, datamodule, logger, callbacks)
     chosen = {"epoch": trainer.current_epoch - 1, "rule": cfg.network.select}
     if selector is not None and selector.best_model_path:
         # (no validation frames near a bottleneck, no such epoch: the last is kept)
         state = torch.load(selector.best_model_path, map_location="cpu", weights_only=False)
         module.load_state_dict(state["state_dict"])
         chosen.update(epoch=int(state["epoch"]), val_near_error_mm=float(selector.best_model_score))
-    trainer.save_checkpoint(run_dir / POLICY_FILE, weights_only=True)
-    shutil.rmtree(resume.parent, ignore_errors=True)
+    save_policy(trainer, run_dir)
     metrics = {k: float(v) for k, v in trainer.callback_metrics.items()}
     samples = len(datamodule.train_set) * cfg.budget.epochs
     log.info("trained %d epochs on %d frames (%s) in %.0f s", cfg.budget.epochs,
