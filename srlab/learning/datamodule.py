@@ -247,7 +247,8 @@ class EpochShuffle(Sampler):
 
 class SplitDataModule(L.LightningDataModule):
     """Loaders over a subclass's ``train_set`` and ``val_set`` with its ``batch_size`` and
-    ``seed``: training frames in an order keyed by the seed and the epoch (:class:`EpochShuffle`)."""
+    ``seed``: training frames in an order keyed by the seed and the epoch
+    (:class:`EpochShuffle`)."""
 
     train_set: Dataset
     val_set: Dataset

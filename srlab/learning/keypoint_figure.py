@@ -23,9 +23,7 @@ def keypoint_figure(module, images: np.ndarray | torch.Tensor, net: str = "stage
     was_training = module.training
     module.eval()
     try:
-        images = module.images_to_input(frames)
-        keypoints, reconstruction = encoder(module.stage_input(images) if net == "stage"
-                                            else images)
+        keypoints, reconstruction = encoder(module.net_input(net, module.images_to_input(frames)))
     finally:
         module.train(was_training)
     n, h, w, _ = frames.shape

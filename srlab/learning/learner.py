@@ -58,13 +58,18 @@ def reached_net(stage: int) -> str:
     return f"reached_{stage}"
 
 
+def adam(module: L.LightningModule) -> torch.optim.Optimizer:
+    """Adam on ``module``'s parameters with its ``hparams`` ``lr`` and ``weight_decay``."""
+    return torch.optim.Adam(module.parameters(), lr=module.hparams.lr,
+                            weight_decay=module.hparams.weight_decay)
+
+
 def adam_with_schedule(module: L.LightningModule):
-    """Adam on ``module``'s ``hparams`` (``lr``, ``weight_decay``); with ``lr_schedule="cosine"``
-    and a Trainer, the rate decays along a cosine to 1% of ``lr`` over the fit's steps, so the
-    last epochs settle the fine precision that a constant rate keeps shaking."""
+    """:func:`adam`; with ``lr_schedule="cosine"`` and a Trainer, the rate decays along a
+    cosine to 1% of ``lr`` over the fit's steps, so the last epochs settle the fine precision
+    that a constant rate keeps shaking."""
     hparams = module.hparams
-    optimizer = torch.optim.Adam(module.parameters(), lr=hparams.lr,
-                                 weight_decay=hparams.weight_decay)
+    optimizer = adam(module)
     if hparams.lr_schedule != "cosine" or module._trainer is None:
         return optimizer
     steps = max(1, int(module.trainer.estimated_stepping_batches))
@@ -160,9 +165,10 @@ class SelfReplayModule(L.LightningModule):
         """uint8 (B, H, W, 3) or (H, W, 3) -> float (B, 3, H, W) in [0, 1], module's device."""
         return frames_to_input(images, self.device)
 
-    def stage_input(self, images: torch.Tensor) -> torch.Tensor:
-        """The stage net's input from a float (B, 3, H, W) batch (``stage_downsample``)."""
-        factor = self.stage_downsample
+    def net_input(self, net: str, images: torch.Tensor) -> torch.Tensor:
+        """``net``'s encoder input from a float (B, 3, H, W) batch: the batch itself, or for
+        the stage net area-averaged by ``stage_downsample``."""
+        factor = self.stage_downsample if net == "stage" else 1
         return images if factor == 1 else F.avg_pool2d(images, factor)
 
     def forward(self, images: torch.Tensor) -> dict[str, torch.Tensor]:
@@ -175,9 +181,8 @@ class SelfReplayModule(L.LightningModule):
             keypoints = self.encoders[SHARED].encode(images).flatten(1)
             features = dict.fromkeys(self.nets, keypoints)
         else:
-            features = {net: self.encoders[net].encode(
-                self.stage_input(images) if net == "stage" else images).flatten(1)
-                for net in self.nets}
+            features = {net: self.encoders[net].encode(self.net_input(net, images)).flatten(1)
+                        for net in self.nets}
         stages = range(self.num_stages)
         raw = torch.stack([self.heads[reach_net(j)](features[reach_net(j)]) for j in stages], 1)
         reached = None
@@ -213,7 +218,7 @@ class SelfReplayModule(L.LightningModule):
             stage_images = images
             if "stage_image" in batch:
                 stage_images = self.images_to_input(batch["stage_image"])
-            stage_images = self.stage_input(stage_images)
+            stage_images = self.net_input("stage", stage_images)
             stage_features = encode("stage", stage_images,
                                     self.encoder("stage").recon_target(stage_images))
         stage_logits = self.heads["stage"](stage_features)
@@ -346,8 +351,7 @@ class SelfReplayModule(L.LightningModule):
         self.log("val/near_slope_yaw", slope[2])
 
     def optimizer(self) -> torch.optim.Optimizer:
-        return torch.optim.Adam(self.parameters(), lr=self.hparams.lr,
-                                weight_decay=self.hparams.weight_decay)
+        return adam(self)
 
     def configure_optimizers(self):
         return adam_with_schedule(self)

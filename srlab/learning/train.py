@@ -94,6 +94,28 @@ def save_policy(trainer: L.Trainer, run_dir: Path) -> None:
     shutil.rmtree((run_dir / RESUME_FILE).parent, ignore_errors=True)
 
 
+def fit_facts(cfg: Config, trainer: L.Trainer, datamodule, seconds: float) -> dict:
+    """What results.json keeps of a finished fit: epochs, frames, time, rate, last metrics."""
+    samples = len(datamodule.train_set) * cfg.budget.epochs
+    return {"epochs": cfg.budget.epochs, "train_frames": len(datamodule.train_set),
+            "val_frames": len(datamodule.val_set), "seconds": seconds,
+            "samples_per_second": samples / seconds if seconds > 0 else None,
+            "final_metrics": {k: float(v) for k, v in trainer.callback_metrics.items()}}
+
+
+def load_checkpoint(module_class, run_dir: Path):
+    """``run_dir/policy.ckpt`` as a ``module_class`` (a LightningModule), in eval mode on the
+    CPU; a truncated or unreadable file is refused in one line."""
+    path = run_dir / POLICY_FILE
+    check_checkpoint(path)
+    try:
+        module = module_class.load_from_checkpoint(path, map_location="cpu", weights_only=False)
+    except (RuntimeError, KeyError, EOFError, OSError, ValueError, TypeError) as err:
+        raise CheckpointError(f"{path}: unreadable checkpoint ({str(err).splitlines()[0]})") \
+            from None
+    return module.eval()
+
+
 def resumable_fit(cfg: Config, run_dir: Path, module: L.LightningModule, datamodule,
                   logger=None, callbacks=(), **trainer_kwargs) -> tuple[L.Trainer, float]:
     """``budget.epochs`` of ``module`` on ``datamodule`` by a Lightning Trainer that keeps
@@ -156,14 +178,9 @@ def train(cfg: Config, run_dir: Path, num_stages: int, logger=None) -> dict:
         module.load_state_dict(state["state_dict"])
         chosen.update(epoch=int(state["epoch"]), val_near_error_mm=float(selector.best_model_score))
     save_policy(trainer, run_dir)
-    metrics = {k: float(v) for k, v in trainer.callback_metrics.items()}
-    samples = len(datamodule.train_set) * cfg.budget.epochs
     log.info("trained %d epochs on %d frames (%s) in %.0f s", cfg.budget.epochs,
              len(datamodule.train_set), trainer.strategy.root_device, seconds)
-    return {"epochs": cfg.budget.epochs, "train_frames": len(datamodule.train_set),
-            "val_frames": len(datamodule.val_set), "seconds": seconds,
-            "samples_per_second": samples / seconds if seconds > 0 else None,
-            "final_metrics": metrics, "kept": chosen}
+    return {**fit_facts(cfg, trainer, datamodule, seconds), "kept": chosen}
 
 
 @contextlib.contextmanager
@@ -188,13 +205,4 @@ def _ctrl_c_noted():
 
 
 def load_policy(cfg: Config, run_dir: Path):
-    path = run_dir / POLICY_FILE
-    check_checkpoint(path)
-    try:
-        module = network_class(cfg).load_from_checkpoint(path, map_location="cpu",
-                                                         weights_only=False)
-    except (RuntimeError, KeyError, EOFError, OSError, ValueError) as err:
-        raise CheckpointError(f"{path}: unreadable checkpoint ({str(err).splitlines()[0]})") \
-            from None
-    module.eval()
-    return module
+    return load_checkpoint(network_class(cfg), run_dir)

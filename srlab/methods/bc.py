@@ -111,11 +111,12 @@ def record_demos(task, robot, seed: int, n: int, max_attempts: int, run_dir: Pat
         if path.exists():
             demo = Demo.load(path, task=task.name, num_stages=task.num_stages)
             attempt = saved_attempt(task, seed, k, demo, max_attempts, path)
+            digest = file_sha256(path)
         else:
             demo, attempt = give_demo(task, robot, seed, k, max_attempts)
             path.parent.mkdir(parents=True, exist_ok=True)
-            demo.save(path)
-        facts.append({"file": str(path.relative_to(run_dir)), "sha256": file_sha256(path),
+            digest = demo.save(path)
+        facts.append({"file": str(path.relative_to(run_dir)), "sha256": digest,
                       "steps": int(len(demo.trajectory["actions"])), "attempt": attempt})
         if progress_bar is not None:
             progress_bar.update(1)
@@ -189,7 +190,6 @@ class BehaviouralCloning(Method):
         failed attempt), no exploration, no robot collection; the frames trained on."""
         collection = record.get("collection", {})
         steps = sum(collection.get("demo_steps", []))
-        return {"demonstrations": self.cfg.demos, "operator_demo_s": steps / cfg.robot.control_hz,
-                "resets": self.cfg.demos + int(collection.get("failed_attempts", 0)),
-                "supervised_exploration_s": 0.0, "robot_collection_s": 0.0,
-                "datapoints": int(record.get("training", {}).get("train_frames", 0))}
+        return {**super().effort(cfg, record), "demonstrations": self.cfg.demos,
+                "operator_demo_s": steps / cfg.robot.control_hz,
+                "resets": self.cfg.demos + int(collection.get("failed_attempts", 0))}

@@ -28,10 +28,7 @@ from srlab.learning.datamodule import SplitDataModule
 from srlab.learning.labels import velocity_limits
 from srlab.learning.learner import DEFAULT_ENCODER, adam_with_schedule
 from srlab.learning.networks import MLPHead, frames_to_input
-# (the Ctrl-C handling of Self-Replay's training, so that an interrupted fit says so the same)
-from srlab.learning.train import (
-    POLICY_FILE, CheckpointError, check_checkpoint, resumable_fit, save_policy,
-)
+from srlab.learning.train import fit_facts, load_checkpoint, resumable_fit, save_policy
 from srlab.seeding import bc_split_rng
 
 log = logging.getLogger(__name__)
@@ -188,21 +185,10 @@ def fit(cfg, run_dir: Path, frames: DemoFrames, logger=None) -> dict:
     log.info("trained %d epochs on %d frames of %d demos (%s) in %.0f s", cfg.budget.epochs,
              len(data.train_set), data.demos - len(data.val_demos),
              trainer.strategy.root_device, seconds)
-    return {"epochs": cfg.budget.epochs, "train_frames": len(data.train_set),
-            "val_frames": len(data.val_set), "val_demos": [int(k) for k in data.val_demos],
-            "seconds": seconds,
-            "samples_per_second": len(data.train_set) * cfg.budget.epochs / seconds
-            if seconds > 0 else None,
-            "final_metrics": {k: float(v) for k, v in trainer.callback_metrics.items()}}
+    return {**fit_facts(cfg, trainer, data, seconds),
+            "val_demos": [int(k) for k in data.val_demos]}
 
 
 def load_module(run_dir: Path) -> BCModule:
     """The trained network of ``run_dir`` (its ``policy.ckpt``), in eval mode on the CPU."""
-    path = Path(run_dir) / POLICY_FILE
-    check_checkpoint(path)
-    try:
-        module = BCModule.load_from_checkpoint(path, map_location="cpu", weights_only=False)
-    except (RuntimeError, KeyError, EOFError, OSError, ValueError, TypeError) as err:
-        raise CheckpointError(f"{path}: unreadable checkpoint ({str(err).splitlines()[0]})") \
-            from None
-    return module.eval()
+    return load_checkpoint(BCModule, Path(run_dir))

@@ -142,8 +142,6 @@ class FlowEstimator(Estimator):
         offset = self.camera.gripper_offset(transform)
         if cfg.height == "demo":
             offset[2] = self.goals[stage].pose[2] - height
-        self.info.update(estimate_mm=float(1000 * np.linalg.norm(offset[:3])),
-                         estimate_yaw_deg=float(np.degrees(offset[3])))
         return offset
 
 

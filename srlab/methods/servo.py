@@ -118,7 +118,10 @@ class ServoReplay(StagedReplay):
         self.steps += 1
         offset = self.estimator.offset(j, image, height)
         lost = offset is None
-        if lost:
+        if not lost:
+            self.estimator.info.update(estimate_mm=float(1000 * np.linalg.norm(offset[:3])),
+                                       estimate_yaw_deg=float(np.degrees(offset[3])))
+        else:
             # Hold x, y and yaw, and go to the height the demo's bottleneck had (the robot's
             # own kinematics), as FlowControl's code does with too few points.
             offset = np.array([0.0, 0.0, self.demo.bottleneck_poses[j][2] - height, 0.0])

@@ -120,14 +120,6 @@ def fit_rigid_ransac(source: np.ndarray, target: np.ndarray, rng: np.random.Gene
     return transform, inliers
 
 
-def similarity_parts(matrix: np.ndarray) -> tuple[float, float, np.ndarray]:
-    """(scale, rotation rad, translation (2,)) of a 2x3 similarity ``[[s c, -s r, tx],
-    [s r, s c, ty]]`` in pixel coordinates (rotation positive from +u toward +v, i.e.
-    clockwise on the screen, as OpenCV's)."""
-    scale = float(math.hypot(matrix[0, 0], matrix[1, 0]))
-    return scale, float(math.atan2(matrix[1, 0], matrix[0, 0])), np.asarray(matrix[:, 2], float)
-
-
 def similarity_to_transform(matrix: np.ndarray, camera: WristCamera,
                             goal_depth: float) -> np.ndarray:
     """(4, 4) the goal camera's pose in the live camera's frame implied by the similarity

@@ -117,10 +117,7 @@ class SiftEstimator(Estimator):
         if matrix is None or inliers < cfg.min_matches:
             return None
         transform = similarity_to_transform(matrix, self.camera, self.goal_depth[stage])
-        offset = self.camera.gripper_offset(transform)
-        self.info.update(estimate_mm=float(1000 * np.linalg.norm(offset[:3])),
-                         estimate_yaw_deg=float(np.degrees(offset[3])))
-        return offset
+        return self.camera.gripper_offset(transform)
 
 
 class Sift(ServoMethod):

@@ -55,8 +55,8 @@ class MujocoGripper:
         self._finger_bodies = {self.model.body(f"{PREFIX}{s}_finger").id for s in ("left", "right")}
         self._camera = self.model.camera(f"{PREFIX}wrist").id
         self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
-        self._segmenter: Optional[mujoco.Renderer] = None
-        self._depth: Optional[mujoco.Renderer] = None
+        # image_size renderers of one other kind each ("segmentation", "depth"), made when asked
+        self._modal: dict[str, mujoco.Renderer] = {}
         self._low = np.asarray(cfg.workspace_low, float)
         self._high = np.asarray(cfg.workspace_high, float)
         self._fatal = [getattr(mujoco.mjtWarning, w) for w in _FATAL_WARNINGS]
@@ -301,6 +301,18 @@ class MujocoGripper:
             self._renderers[key] = mujoco.Renderer(self.model, height, width)
         return self._renderers[key]
 
+    def _render_modal(self, kind: str) -> np.ndarray:
+        """The wrist camera's ``kind`` ("segmentation" or "depth") render at image_size, one
+        sample per pixel."""
+        if kind not in self._modal:
+            use_egl_if_headless()
+            size = self.cfg.image_size
+            self._modal[kind] = mujoco.Renderer(self.model, size, size)
+            getattr(self._modal[kind], f"enable_{kind}_rendering")()
+        renderer = self._modal[kind]
+        renderer.update_scene(self.data, camera=self._camera)
+        return renderer.render()
+
     def observe(self) -> np.ndarray:
         """(H, W, 3) uint8 wrist-camera image."""
         size, factor = self.cfg.image_size, self.cfg.supersample
@@ -317,16 +329,7 @@ class MujocoGripper:
     def observe_depth(self) -> np.ndarray:
         """(H, W) float32 wrist-camera depth (m along the optical axis), at image_size with one
         sample per pixel: an RGB-D wrist camera's depth, for methods that need it."""
-        size = self.cfg.image_size
-        if self._depth is None:
-            use_egl_if_headless()
-            self._depth = mujoco.Renderer(self.model, size, size)
-            self._depth.enable_depth_rendering()
-            # (the scenes render neither; kept off here too should one ever turn them on)
-            self._depth.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
-            self._depth.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
-        self._depth.update_scene(self.data, camera=self._camera)
-        return self._depth.render().astype(np.float32)
+        return self._render_modal("depth").astype(np.float32)
 
     def wrist_camera(self) -> tuple[float, np.ndarray]:
         """(fovy in degrees, (4, 4) the camera's pose in the gripper frame): camera axes as
@@ -339,13 +342,7 @@ class MujocoGripper:
     def pixel_bodies(self) -> np.ndarray:
         """(H, W) int wrist-camera segmentation: each pixel's root body id (a part counts with
         the placed object it hangs from, as a button with its base; 0 the table, -1 none)."""
-        size = self.cfg.image_size
-        if self._segmenter is None:
-            use_egl_if_headless()
-            self._segmenter = mujoco.Renderer(self.model, size, size)
-            self._segmenter.enable_segmentation_rendering()
-        self._segmenter.update_scene(self.data, camera=self._camera)
-        seg = self._segmenter.render()
+        seg = self._render_modal("segmentation")
         geom_body = np.append(self.model.geom_bodyid, -1)
         is_geom = seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)
         body = np.where(is_geom, geom_body[np.where(is_geom, seg[..., 0], -1)], -1)
@@ -370,13 +367,10 @@ class MujocoGripper:
         return renderer.render()
 
     def close(self) -> None:
-        for r in self._renderers.values():
+        for r in (*self._renderers.values(), *self._modal.values()):
             r.close()
         self._renderers.clear()
-        for attr in ("_segmenter", "_depth"):
-            if getattr(self, attr) is not None:
-                getattr(self, attr).close()
-                setattr(self, attr, None)
+        self._modal.clear()
 
     def offset_pose(self, frame_body: str, offset: np.ndarray) -> np.ndarray:
         """World pose of ``offset`` given in the frame of ``frame_body``."""

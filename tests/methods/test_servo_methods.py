@@ -15,7 +15,7 @@ from srlab.evaluation.policy import Observation
 from srlab.methods.method import make_method
 from srlab.methods.servo import StageGoal
 from srlab.methods.servo_geometry import (
-    WristCamera, apply, fit_rigid_ransac, kabsch, similarity_parts, similarity_to_transform,
+    WristCamera, apply, fit_rigid_ransac, kabsch, similarity_to_transform,
 )
 from srlab.methods.sift import SiftEstimator, fit_similarity
 from srlab.sim.geometry import compose, relative
@@ -95,7 +95,8 @@ def test_the_similarity_fit_recovers_a_warp_of_a_rendered_wrist_frame(world):
     goal, live = estimator.matches(0, warped)
     fit, inliers = fit_similarity(goal, live, cfg.method.ransac_threshold)
     assert inliers >= 10
-    scale, angle, _ = similarity_parts(fit)
+    # (a similarity [[s c, -s r, tx], [s r, s c, ty]]: rotation positive from +u toward +v)
+    scale, angle = math.hypot(fit[0, 0], fit[1, 0]), math.atan2(fit[1, 0], fit[0, 0])
     assert scale == pytest.approx(1.1, abs=0.01)
     assert math.degrees(angle) == pytest.approx(-8.0, abs=0.5)
     centre = np.array([c, c, 1.0])
