@@ -38,7 +38,7 @@ class KeypointFigure(L.Callback):
         if images is None:
             return
         self.out_dir.mkdir(parents=True, exist_ok=True)
-        for net in ("stage", "reach_0"):
+        for net in (n for n in ("stage", "reach_0") if n in pl_module.heads):
             figure = keypoint_figure(pl_module, images, net=net)
             iio.imwrite(self.out_dir / f"keypoints_{net}_epoch{epoch:03d}.png", figure)
             log_image = getattr(trainer.logger, "log_image", None)

@@ -9,7 +9,9 @@ Nets, named as in the paper and used as keys throughout (``net`` arguments, modu
 
 Each net is a DSAE (keypoints) plus an MLP head. By default every net has its own DSAE, as in the
 paper, so each learns keypoints for its own question; ``shared_encoder=True`` feeds all heads
-from one DSAE. Stage j's reach and reached nets only ever learn from frames of stage j.
+from one DSAE. Stage j's reach and reached nets only ever learn from frames of stage j. A
+one-stage module (a one-stage task, or the active collector's networks of one stage) has no
+stage net: there is nothing to tell apart, and its DSAE would double the convolutions.
 
 What the reach nets output is the head's (:mod:`srlab.learning.heads`, named by a config node
 with ``_target_``): the paper's velocity and classifier heads, or a pose head from whose
@@ -138,7 +140,7 @@ class SelfReplayModule(L.LightningModule):
         self.reach_head: ReachHead = instantiate(
             head_node(head, pose_scale, pose_transform, reached_sharpness),
             limits=limits, gains=gains, tolerance=tolerance, _convert_="all")
-        out_dims = {"stage": num_stages}
+        out_dims = {"stage": num_stages} if num_stages > 1 else {}
         for j in range(num_stages):
             out_dims[reach_net(j)] = 4
             if self.reach_head.reached_nets:
@@ -160,6 +162,24 @@ class SelfReplayModule(L.LightningModule):
         if net not in self.heads:
             raise ValueError(f"unknown net {net!r}; expected one of {self.nets}")
         return self.encoders[SHARED if self.shared_encoder else net]
+
+    @property
+    def has_stage_net(self) -> bool:
+        return "stage" in self.heads
+
+    def stage_logits(self, features: dict[str, torch.Tensor], batch_size: int) -> torch.Tensor:
+        """(B, S) the stage net's logits from its features; with one stage, zeros."""
+        if self.has_stage_net:
+            return self.heads["stage"](features["stage"])
+        return torch.zeros(batch_size, 1, device=self.device)
+
+    def load_state_dict(self, state_dict, strict: bool = True, assign: bool = False):
+        """As nn.Module's; a one-stage module drops the stage net of checkpoints from before
+        one-stage modules had none (its weights never decided anything)."""
+        if not self.has_stage_net:
+            state_dict = {k: v for k, v in state_dict.items()
+                          if not k.startswith(("encoders.stage.", "heads.stage."))}
+        return super().load_state_dict(state_dict, strict=strict, assign=assign)
 
     def images_to_input(self, images: np.ndarray | torch.Tensor) -> torch.Tensor:
         """uint8 (B, H, W, 3) or (H, W, 3) -> float (B, 3, H, W) in [0, 1], module's device."""
@@ -189,7 +209,7 @@ class SelfReplayModule(L.LightningModule):
         if self.reach_head.reached_nets:
             reached = torch.cat([self.heads[reached_net(j)](features[reached_net(j)])
                                  for j in stages], 1)
-        return {"stage_logits": self.heads["stage"](features["stage"]),
+        return {"stage_logits": self.stage_logits(features, len(images)),
                 **self.reach_head.outputs(raw, reached)}
 
     def _run(self, batch: dict) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor]]:
@@ -201,7 +221,7 @@ class SelfReplayModule(L.LightningModule):
         """
         images = self.images_to_input(batch["image"])
         stage, head = batch["stage"], self.reach_head
-        recon_target = self.encoder("stage").recon_target(images)
+        recon_target = self.encoder(self.nets[0]).recon_target(images)
         recon_losses = []
 
         def encode(net: str, x: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
@@ -209,19 +229,20 @@ class SelfReplayModule(L.LightningModule):
             recon_losses.append(F.mse_loss(reconstruction, target))
             return keypoints.flatten(1)
 
+        features = {}
         if self.shared_encoder:
             shared_features = encode(SHARED, images, recon_target)
-            stage_features = shared_features
-        else:
+            features["stage"] = shared_features
+        elif self.has_stage_net:
             # The stage network sees the frame un-augmented: which other objects are where
             # (cube A on the pad or not) is what distinguishes stages.
             stage_images = images
             if "stage_image" in batch:
                 stage_images = self.images_to_input(batch["stage_image"])
             stage_images = self.net_input("stage", stage_images)
-            stage_features = encode("stage", stage_images,
-                                    self.encoder("stage").recon_target(stage_images))
-        stage_logits = self.heads["stage"](stage_features)
+            features["stage"] = encode("stage", stage_images,
+                                       self.encoder("stage").recon_target(stage_images))
+        stage_logits = self.stage_logits(features, len(stage))
 
         order = torch.argsort(stage, stable=True)
         counts = torch.bincount(stage, minlength=self.num_stages).tolist()

@@ -369,3 +369,24 @@ def test_near_slope_is_the_estimates_slope_against_the_truth_at_the_bottleneck(m
     module.on_validation_epoch_end()
     assert float(logged["val/near_slope_xy"]) == pytest.approx(0.5)
     assert float(logged["val/near_slope_yaw"]) == pytest.approx(0.25)
+
+
+def test_a_one_stage_module_has_no_stage_net_and_loads_checkpoints_that_had_one():
+    module = SelfReplayModule(num_stages=1, keypoints=4, image_size=32)
+    assert module.nets == (reach_net(0), reached_net(0)) and "stage" not in module.encoders
+    images = torch.randint(0, 256, (5, 32, 32, 3), dtype=torch.uint8)
+    out = module.predict(images)
+    np.testing.assert_array_equal(out["stage_probs"], np.ones((5, 1)))
+    batch = {"image": images, "stage": torch.zeros(5, dtype=torch.long),
+             "action": torch.zeros(5, 4), "reached": torch.ones(5),
+             "relative_pose": torch.zeros(5, 4)}
+    losses = module.losses(batch)
+    assert float(losses["stage_loss"]) == 0.0 and losses["loss"].requires_grad
+    # A checkpoint from when one-stage modules trained a stage DSAE too: its reach and
+    # reached weights load, the stage net's are dropped.
+    old = module.state_dict()
+    old.update({f"encoders.stage.{k}": v for k, v in module.encoders[reach_net(0)].state_dict().items()})
+    old.update({f"heads.stage.{k}": v for k, v in module.heads[reach_net(0)].state_dict().items()})
+    again = SelfReplayModule(num_stages=1, keypoints=4, image_size=32)
+    again.load_state_dict(old)
+    np.testing.assert_array_equal(again.predict(images)["action"], out["action"])
