@@ -255,6 +255,9 @@ def run(cfg: Config, run_dir: Path, overrides: list[str] | None = None) -> dict:
     task = make_task(cfg.task)
     method = make_method(cfg)
     has = method_phases(cfg, method)
+    if cfg.data_from is not None and not method.lends_collection:
+        raise ConfigError(f"data_from: method {method.key(cfg)} does not train on a Self-Replay "
+                          "collection; data_from lends one to method=self_replay only")
     check_fits_run(cfg, record, run_dir)
     check_inputs(cfg, task, run_dir, record, trains="train" in has)
     source = data_source(cfg, record, run_dir)

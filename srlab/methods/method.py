@@ -21,6 +21,11 @@ from srlab.evaluation.policy import Policy
 class Method(ABC):
     """The base of every method: a demo, and a policy."""
 
+    # True where the collect phase is the robot's own Self-Replay collection, which another
+    # run can lend (``data_from``); a method that collects something else (BC's demos) or
+    # nothing says False, and ``data_from`` is refused for it.
+    lends_collection: bool = False
+
     def __init__(self, cfg) -> None:
         """``cfg``: the method's node of the config (a :class:`srlab.config.MethodConfig`)."""
         self.cfg = cfg

@@ -51,6 +51,8 @@ def make_controller(cfg, networks, demo) -> SelfReplayController:
 
 
 class SelfReplay(Method):
+    lends_collection = True
+
     def key(self, cfg) -> str:
         return f"{self.cfg.name}_{cfg.collector.name}"
 

@@ -280,3 +280,12 @@ def test_data_from_a_run_collected_otherwise_is_one_line(finished_run, tmp_path,
 def test_data_from_a_directory_without_a_collection_is_one_line(tmp_path):
     result = run_srlab(*SMOKE_RUN, f"data_from={tmp_path}", f"hydra.run.dir={tmp_path / 'run'}")
     _one_line_error(result, "data_from=", "no finished collection")
+
+
+@pytest.mark.parametrize("method", ["bc", "sift"])
+def test_data_from_for_a_method_without_a_self_replay_collection_is_one_line(finished_run,
+                                                                             tmp_path, method):
+    result = run_srlab(*SMOKE_RUN, f"method={method}", f"data_from={finished_run}",
+                       f"hydra.run.dir={tmp_path / 'run'}")
+    _one_line_error(result, "data_from", "self_replay only")
+    assert not (tmp_path / "run").exists()
