@@ -293,7 +293,7 @@ def test_the_training_and_test_time_options_run_end_to_end_on_the_smoke_budget(t
     evaluates and records them."""
     options = ("head=pose_log", "network.lr_schedule=cosine", "network.colour_jitter=0.3",
                "network.distractors=0.25", "network.reached_frames=2", "network.height=demo",
-               "collector=random", "collector.return_noise=0.5", "network.stage_downsample=2")
+               "collector=random", "collector.return_noise=0.5", "network.stage_downsample=1")
     result = run_srlab("budget=smoke", "logger=none", "eval.videos=0", *options,
                        f"hydra.run.dir={tmp_path}")
     assert result.returncode == 0, result.stderr[-2000:]
@@ -303,5 +303,5 @@ def test_the_training_and_test_time_options_run_end_to_end_on_the_smoke_budget(t
     composed = "".join(p.read_text() for p in (tmp_path / ".hydra").glob("*/config.yaml"))
     for key, value in (("colour_jitter", "0.3"), ("distractors", "0.25"), ("return_noise", "0.5"),
                        ("pose_transform", "log"), ("lr_schedule", "cosine"), ("height", "demo"),
-                       ("stage_downsample", "2")):
+                       ("stage_downsample", "1")):
         assert f"{key}: {value}" in composed, key

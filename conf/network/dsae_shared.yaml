@@ -5,3 +5,5 @@ defaults:
 
 name: dsae_shared
 shared_encoder: true
+# (one encoder sees one image: the stage head cannot have a smaller one)
+stage_downsample: 1

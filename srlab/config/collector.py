@@ -50,7 +50,8 @@ class CollectorConfig:
     # turns in place. Returns that converge in position and yaw together only ever show the
     # bottleneck's view with its yaw already right (fork: 90% of frames within 4 mm of it
     # are within 2.4 degrees), so nothing teaches the nets a small turn seen from there.
-    near_turn_share: float = 0.0
+    # 0.5 since 2026-12-17 (insert seed 1: 0.30 -> 0.95 at 24 epochs; fork needs the 48).
+    near_turn_share: float = 0.5
     near_turn_xy: float = 0.003  # m, half extent
     # The first this many returns of every stage after the first start where the previous
     # stage's replayed interaction left the gripper (the first exactly there, the others

@@ -74,9 +74,11 @@ class NetworkConfig:
     # overlap is moved on its own (srlab.learning.datamodule.shuffle_groups): the one scene's
     # arrangement of the groups then tells no stage. 0: off (the paper).
     stage_shuffle: float = 0.0
-    # The stage net sees the frame area-averaged by this factor (2: 32x32 of the 64x64 frame,
-    # a quarter of its convolutions); 1: the frame itself (the paper). Per-net encoders only.
-    stage_downsample: int = 1
+    # The stage net sees the frame area-averaged by this factor (2, default since 2026-12-17:
+    # 32x32 of the 64x64 frame, a quarter of its convolutions, a 2-stage step 0.57 of the
+    # time; val/stage_acc 1.00 on fork and insert, 0.997 on 4-stage stack); 1: the frame
+    # itself (the paper). Per-net encoders only (network=dsae_shared sets 1).
+    stage_downsample: int = 2
 
     def __post_init__(self) -> None:
         require(self.lr > 0, "network.lr", "must be > 0")
