@@ -30,6 +30,7 @@ from hydra.utils import instantiate
 from torch import nn
 
 from srlab.learning.heads import ReachHead
+from srlab.learning.optim import adam, adam_with_schedule
 from srlab.learning.networks import DSAE, MLPHead, frames_to_input
 
 SHARED = "shared"
@@ -58,26 +59,6 @@ def reach_net(stage: int) -> str:
 
 def reached_net(stage: int) -> str:
     return f"reached_{stage}"
-
-
-def adam(module: L.LightningModule) -> torch.optim.Optimizer:
-    """Adam on ``module``'s parameters with its ``hparams`` ``lr`` and ``weight_decay``."""
-    return torch.optim.Adam(module.parameters(), lr=module.hparams.lr,
-                            weight_decay=module.hparams.weight_decay)
-
-
-def adam_with_schedule(module: L.LightningModule):
-    """:func:`adam`; with ``lr_schedule="cosine"`` and a Trainer, the rate decays along a
-    cosine to 1% of ``lr`` over the fit's steps, so the last epochs settle the fine precision
-    that a constant rate keeps shaking."""
-    hparams = module.hparams
-    optimizer = adam(module)
-    if hparams.lr_schedule != "cosine" or module._trainer is None:
-        return optimizer
-    steps = max(1, int(module.trainer.estimated_stepping_batches))
-    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=steps,
-                                                          eta_min=0.01 * hparams.lr)
-    return {"optimizer": optimizer, "lr_scheduler": {"scheduler": schedule, "interval": "step"}}
 
 
 class SelfReplayModule(L.LightningModule):

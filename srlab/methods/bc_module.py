@@ -26,7 +26,8 @@ from torch.utils.data import Dataset
 
 from srlab.learning.datamodule import SplitDataModule
 from srlab.learning.labels import velocity_limits
-from srlab.learning.learner import DEFAULT_ENCODER, adam_with_schedule
+from srlab.learning.learner import DEFAULT_ENCODER
+from srlab.learning.optim import adam_with_schedule
 from srlab.learning.networks import MLPHead, frames_to_input
 from srlab.learning.train import fit_facts, load_checkpoint, resumable_fit, save_policy
 from srlab.seeding import bc_split_rng
