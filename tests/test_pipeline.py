@@ -265,7 +265,9 @@ def test_regrasps_hold_the_object_another_way_and_label_where_it_must_go(world, 
 def test_noisy_returns_wander_but_still_end_at_the_bottleneck(world, tmp_path):
     runs = {}
     for name, noise in (("straight", 0.0), ("noisy", 0.5), ("noisy again", 0.5)):
-        cfg, task, robot = world("task=cup", "collector=random", f"collector.return_noise={noise}")
+        # (no starts turning in place: the first return must travel for a heading to turn)
+        cfg, task, robot = world("task=cup", "collector=random", f"collector.return_noise={noise}",
+                                 "collector.near_turn_share=0")
         demo = ScriptedOperator(task, robot).demonstrate(task.sample_placement(demo_rng(0)), 0)
         store = TrajectoryStore(tmp_path / name)
         RandomCollector(cfg.collector, cfg.labels, task, robot, demo, store, 3, 0).run()
