@@ -76,7 +76,7 @@ class NetworkConfig:
     stage_shuffle: float = 0.0
     # The stage net sees the frame area-averaged by this factor (2, default since 2026-12-17:
     # 32x32 of the 64x64 frame, a quarter of its convolutions, a 2-stage step 0.57 of the
-    # time; val/stage_acc 1.00 on fork and insert, 0.997 on 4-stage stack); 1: the frame
+    # time; val/stage_acc 1.00 on fork and insert, 0.99 to 1.00 on 4-stage stack); 1: the frame
     # itself (the paper). Per-net encoders only (network=dsae_shared sets 1).
     stage_downsample: int = 2
 
