@@ -9,7 +9,9 @@ from srlab.config.collector import ActiveCollectorConfig, CollectorConfig
 from srlab.config.compose import (
     check_known_keys, compose_config, group_options, register_configs, validate,
 )
-from srlab.config.method import BCConfig, FlowControlConfig, MethodConfig, ServoConfig, SiftConfig
+from srlab.config.method import (
+    BCConfig, FlowControlConfig, MethodConfig, RILConfig, ServoConfig, SiftConfig,
+)
 from srlab.config.network import HeadConfig, NetworkConfig, PoseHeadConfig
 from srlab.config.robot import RobotConfig
 from srlab.config.run import (
@@ -22,7 +24,7 @@ __all__ = [
     "TASKS_DIR", "ActiveCollectorConfig", "BCConfig", "BudgetConfig", "CollectorConfig", "Config",
     "ConfigError", "EvalConfig", "FlowControlConfig", "HeadConfig", "LabelConfig",
     "LightingConfig", "LoggerConfig",
-    "MethodConfig", "NetworkConfig", "PlacementConfig", "PoseHeadConfig", "RobotConfig",
+    "MethodConfig", "NetworkConfig", "PlacementConfig", "PoseHeadConfig", "RILConfig", "RobotConfig",
     "ServoConfig", "SiftConfig", "TaskConfig",
     "check_known_keys", "compose_config", "group_options", "register_configs", "validate",
 ]

@@ -126,3 +126,25 @@ class BCConfig(MethodConfig):
                  f"must be in [0, 1), got {self.val_fraction}")
         require(self.max_attempts >= 1, "method.max_attempts",
                  f"must be >= 1, got {self.max_attempts}")
+
+
+@dataclass
+class RILConfig(BCConfig):
+    """Relay Imitation Learning (srlab/methods/ril.py): BC's ``demos``, a high level that
+    proposes subgoals towards a goal image and a low level that acts towards them, trained
+    with relay relabelling. Results name it ril_<demos>."""
+
+    # The high level proposes a subgoal every this many control steps (Gupta et al.'s H).
+    replan_every: int = 30
+    # The low level's relabelling window W_l (control steps ahead).
+    low_window: int = 30
+    # The high level's window W_h; null: to the end of the demo.
+    high_window: Optional[int] = None
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        require(self.replan_every >= 1, "method.replan_every",
+                f"must be >= 1, got {self.replan_every}")
+        require(self.low_window >= 1, "method.low_window", f"must be >= 1, got {self.low_window}")
+        require(self.high_window is None or self.high_window >= 1, "method.high_window",
+                f"must be >= 1 or null, got {self.high_window}")

@@ -88,11 +88,13 @@ class DemoDataModule(SplitDataModule):
         self.demos = demos
 
 
-class BCModule(L.LightningModule):
-    """f_BC(o) -> a: wrist image -> gripper-frame velocity (tanh, fractions of ``limits``) and
-    a grip logit. Losses: MSE on the velocity, BCE on the grip, and the DSAE's reconstruction
-    (weighted ``recon_weight``), as Self-Replay's nets are trained. ``limits`` (m/s x3, rad/s)
-    travel with the checkpoint, so the policy scales the output as it was trained."""
+class DemoPolicyModule(L.LightningModule):
+    """What every network trained on the operator's demos shares (BC's, RIL's): uint8 frames
+    in, ``losses(batch)`` (a dict with ``loss``, the total) logged per step and per epoch, Adam
+    (``lr_schedule="cosine"``: to 1% of ``lr`` over the fit, as Self-Replay's). A subclass
+    adds its heads and defines ``losses``; every one has this constructor, so one builder
+    (:func:`build_module`) and one checkpoint loader serve them all. ``limits`` (m/s x3,
+    rad/s) travel with the checkpoint, so a policy scales the output as it was trained."""
 
     def __init__(self, keypoints: int = 8, hidden: tuple = (256, 256), image_size: int = 64,
                  encoder: dict | None = None, lr: float = 1e-3, lr_schedule: str = "constant",
@@ -102,11 +104,39 @@ class BCModule(L.LightningModule):
         self.save_hyperparameters()
         self.encoder = instantiate(encoder or DEFAULT_ENCODER, keypoints=keypoints,
                                    image_size=image_size, _convert_="all")
-        self.head = MLPHead(2 * keypoints, 5, tuple(hidden))
 
     def images_to_input(self, images: np.ndarray | torch.Tensor) -> torch.Tensor:
         """uint8 (B, H, W, 3) or (H, W, 3) -> float (B, 3, H, W) in [0, 1], module's device."""
         return frames_to_input(images, self.device)
+
+    def losses(self, batch: dict) -> dict[str, torch.Tensor]:
+        raise NotImplementedError
+
+    def training_step(self, batch: dict, batch_idx: int) -> torch.Tensor:
+        losses = self.losses(batch)
+        for name, value in losses.items():
+            self.log(f"train/{name}", value, on_step=True, on_epoch=True,
+                     prog_bar=name == "loss", batch_size=len(batch["grip"]))
+        return losses["loss"]
+
+    def validation_step(self, batch: dict, batch_idx: int) -> None:
+        for name, value in self.losses(batch).items():
+            self.log(f"val/{name}", value, on_epoch=True, prog_bar=name == "loss",
+                     batch_size=len(batch["grip"]))
+
+    def configure_optimizers(self):
+        return adam_with_schedule(self)
+
+
+class BCModule(DemoPolicyModule):
+    """f_BC(o) -> a: wrist image -> gripper-frame velocity (tanh, fractions of ``limits``) and
+    a grip logit. Losses: MSE on the velocity, BCE on the grip, and the DSAE's reconstruction
+    (weighted ``recon_weight``), as Self-Replay's nets are trained. Arguments: those of
+    :class:`DemoPolicyModule`."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.head = MLPHead(2 * self.hparams.keypoints, 5, tuple(self.hparams.hidden))
 
     def forward(self, images: torch.Tensor) -> dict[str, torch.Tensor]:
         """images: float (B, 3, H, W) in [0, 1] -> ``velocity`` (B, 4) in [-1, 1],
@@ -131,22 +161,6 @@ class BCModule(L.LightningModule):
         losses["grip_acc"] = ((out["grip_logit"] > 0) == (batch["grip"] > 0.5)).float().mean()
         return losses
 
-    def training_step(self, batch: dict, batch_idx: int) -> torch.Tensor:
-        losses = self.losses(batch)
-        for name, value in losses.items():
-            self.log(f"train/{name}", value, on_step=True, on_epoch=True,
-                     prog_bar=name == "loss", batch_size=len(batch["grip"]))
-        return losses["loss"]
-
-    def validation_step(self, batch: dict, batch_idx: int) -> None:
-        for name, value in self.losses(batch).items():
-            self.log(f"val/{name}", value, on_epoch=True, prog_bar=name == "loss",
-                     batch_size=len(batch["grip"]))
-
-    def configure_optimizers(self):
-        """Adam; ``lr_schedule="cosine"``: to 1% of ``lr`` over the fit, as Self-Replay's."""
-        return adam_with_schedule(self)
-
     @torch.no_grad()
     def predict(self, images: np.ndarray | torch.Tensor) -> dict[str, np.ndarray]:
         """uint8 (B, H, W, 3) or one (H, W, 3) frame -> ``velocity`` (B, 4) in [-1, 1],
@@ -161,24 +175,31 @@ class BCModule(L.LightningModule):
                 "grip_prob": torch.sigmoid(out["grip_logit"]).cpu().numpy()}
 
 
-def build_module(cfg) -> BCModule:
-    """The network from a run's config: the task's keypoints, the ``network`` group's encoder,
-    hidden layers and optimiser, the robot's image size and limits."""
+def build_module(cfg, module_class: type[DemoPolicyModule] | None = None) -> DemoPolicyModule:
+    """The network (``module_class``, :class:`BCModule` by default) from a run's config: the
+    task's keypoints, the ``network`` group's encoder, hidden layers and optimiser, the
+    robot's image size and limits."""
     net = cfg.network
     limits = velocity_limits(cfg.robot.max_linear_speed, cfg.robot.max_yaw_rate)
-    return BCModule(keypoints=cfg.task.keypoints, hidden=tuple(net.hidden),
-                    image_size=cfg.robot.image_size, encoder=dict(net.encoder), lr=net.lr,
-                    lr_schedule=net.lr_schedule, weight_decay=net.weight_decay,
-                    recon_weight=net.recon_weight, limits=tuple(float(v) for v in limits))
+    return (module_class or BCModule)(
+        keypoints=cfg.task.keypoints, hidden=tuple(net.hidden), image_size=cfg.robot.image_size,
+        encoder=dict(net.encoder), lr=net.lr, lr_schedule=net.lr_schedule,
+        weight_decay=net.weight_decay, recon_weight=net.recon_weight,
+        limits=tuple(float(v) for v in limits))
 
 
 def fit(cfg, run_dir: Path, frames: DemoFrames, logger=None) -> dict:
-    """Train on ``frames`` for ``budget.epochs``; writes ``run_dir/policy.ckpt`` (while it
-    runs, ``checkpoints/last.ckpt``, from which an interrupted fit resumes); returns the
-    training facts for results.json."""
+    """Train BC on ``frames`` (:func:`fit_on_demos`)."""
     L.seed_everything(cfg.seed, workers=True, verbose=False)
     data = DemoDataModule(frames, cfg.budget.batch_size, cfg.seed, cfg.method.val_fraction)
-    module = build_module(cfg)
+    return fit_on_demos(cfg, run_dir, data, build_module(cfg), logger)
+
+
+def fit_on_demos(cfg, run_dir: Path, data, module: DemoPolicyModule, logger=None) -> dict:
+    """``budget.epochs`` of ``module`` on ``data`` (a data module split by whole demos, with
+    ``demos`` and ``val_demos``); writes ``run_dir/policy.ckpt`` (while it runs,
+    ``checkpoints/last.ckpt``, from which an interrupted fit resumes); returns the training
+    facts for results.json. Seed first (``L.seed_everything``), then build ``module``."""
     # (no demo held out, as with BC-1: nothing to validate on)
     trainer, seconds = resumable_fit(cfg, run_dir, module, data, logger,
                                      limit_val_batches=1.0 if len(data.val_set) else 0)

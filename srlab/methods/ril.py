@@ -1,0 +1,90 @@
+"""Relay Imitation Learning (Gupta et al. 2019), the Self-Replay paper's RIL-N baseline, as a
+method (``method=ril``).
+
+collect  the scripted operator demonstrates the whole task ``method.demos`` times, each demo in
+         a scene configuration of its own, exactly as BC's (:mod:`srlab.methods.bc`)
+train    a goal-conditioned two-level policy with relay relabelling on every frame of the
+         demos (:mod:`srlab.methods.ril_module`)                          -> policy.ckpt
+eval     every ``method.replan_every`` control steps the high level proposes a subgoal from
+         the wrist image and the goal image; every step the low level acts towards it, for
+         the task's step limit
+
+What the paper specifies: RIL as one of two "state-of-the-art methods from the recent
+literature to learn multi-stage tasks from demonstrations ... [that] use human demonstrations
+to learn a goal-conditioned policy, that can also learn to decompose a longer task into
+sub-tasks"; end-to-end demos from N configurations, RGB observations and end-effector-frame
+actions, "the same network architecture we use as our bottleneck reaching network"; RIL-1 and
+RIL-20 in Table 1 (cup 0 and 60, fork 0 and 52, stack 0 and 38, cut 0 and 17, insert 0 and
+18, push 3 and 37, pan 2 and 48, hammer 2 and 52 %) and RIL-10, RIL-30 on stack with 1, 2 and
+4 stages (60/40/15, 90/75/35).
+
+Where it leaves choices open, what is done here, following Gupta et al.:
+
+- Relay relabelling as they describe it; the high level decides every 30 control steps,
+  its subgoal held fixed meanwhile (their H = 30), and the low level's window is as long
+  (``method.replan_every``, ``method.low_window``: W_l = H, so a subgoal is one the low level
+  learnt to reach in that time). The high level's window reaches to the demo's end
+  (``method.high_window`` null; they leave W_h open): the test-time goal is a demo's end.
+- Goals are images. Gupta et al.'s goals are states; with a wrist camera the state is the
+  image, so the high level proposes the subgoal in the DSAE's keypoint space (see
+  :mod:`srlab.methods.ril_module`). The network is BC's: the ``network`` group's DSAE and MLP
+  sizes and optimiser, no augmentation, ``budget.epochs`` and ``budget.batch_size``.
+- The goal at test time is the last wrist frame of the run's own demonstration (the one
+  demonstration every method gets): what the finished task looks like from the wrist, the
+  one goal image an operator would give. In training the goals are the demos' own frames.
+- Like BC, RIL has no notion of being done: an episode runs to the task's step limit.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from srlab.evaluation.policy import Act, Observation
+from srlab.learning.labels import velocity_limits
+from srlab.methods.bc import BehaviouralCloning, demo_frames
+from srlab.methods.ril_module import fit, load_module
+
+
+class RILPolicy:
+    """The high level's subgoal, refreshed every ``replan_every`` steps, and the low level's
+    action towards it (see the module); ``goal``: the goal image (H, W, 3) uint8."""
+
+    def __init__(self, module, limits: np.ndarray, goal: np.ndarray, replan_every: int):
+        self.module, self.limits = module.eval(), np.asarray(limits, float)
+        self.replan_every = replan_every
+        with torch.no_grad():
+            self.goal = module.keypoints(goal)
+        self.subgoal: torch.Tensor | None = None
+        self.steps = 0
+
+    def reset(self) -> None:
+        self.subgoal, self.steps = None, 0
+
+    @torch.no_grad()
+    def act(self, observation: Observation) -> Act:
+        present = self.module.keypoints(observation.wrist)
+        if self.subgoal is None or self.steps % self.replan_every == 0:
+            self.subgoal = self.module.subgoal(present, self.goal)
+        self.steps += 1
+        out = self.module.act(present, self.subgoal)
+        velocity = np.clip(out["velocity"][0].numpy(), -1, 1) * self.limits
+        grip = float(torch.sigmoid(out["grip_logit"][0]))
+        return Act(np.append(velocity, float(grip > 0.5)), stage=None, info={"grip_prob": grip})
+
+
+class RelayImitation(BehaviouralCloning):
+    """RIL-N (see the module): BC's N demos, a two-level goal-conditioned policy."""
+
+    def train(self, cfg, task, run_dir: Path, logger) -> dict:
+        limits = velocity_limits(cfg.robot.max_linear_speed, cfg.robot.max_yaw_rate)
+        frames = demo_frames(task, run_dir, self.cfg.demos, limits)
+        return {"training": fit(cfg, run_dir, frames, logger)}
+
+    def policy(self, cfg, task, robot, run_dir: Path, demo) -> RILPolicy:
+        module = load_module(run_dir)
+        goal = demo.trajectory["images"][-1]
+        return RILPolicy(module, np.asarray(module.hparams.limits, float), goal,
+                         self.cfg.replan_every)
