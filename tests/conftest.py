@@ -3,9 +3,11 @@ import shutil
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from srlab.config import compose_config, validate
+from srlab.methods.bc_module import DemoFrames
 from srlab.sim.build import make_robot, make_task
 
 
@@ -96,3 +98,18 @@ def run_in_terminal(*args: str, timeout: float = 300) -> tuple[int, list[str]]:
         visible = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", line).split("\r")[-1]
         screen.append(visible)
     return code, [s for s in screen if s.strip()]
+
+
+def sequence_frames(demos: int = 3, steps: int = 20) -> DemoFrames:
+    """Each demo a bright square sliding left to right, its velocity towards the right; frame
+    ``k`` of the whole set has pixel (0, 0) = k, so a test can read which frame a goal is."""
+    n = demos * steps
+    images = np.full((n, 64, 64, 3), 90, np.uint8)
+    for k in range(n):
+        x = 8 + 2 * (k % steps)
+        images[k, 26:38, x:x + 12] = (240, 200, 40)
+        images[k, 0, 0] = k
+    velocity = np.tile([[0.5, 0.0, 0.0, 0.0]], (n, 1)).astype(np.float32)
+    grip = ((np.arange(n) % steps) >= steps // 2).astype(np.float32)
+    return DemoFrames(images=images, velocity=velocity, grip=grip,
+                      demo=np.repeat(np.arange(demos), steps))

@@ -15,7 +15,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from srlab.config.base import CONF_DIR, TASKS_DIR, ConfigError
 from srlab.config.collector import ActiveCollectorConfig, CollectorConfig
-from srlab.config.method import BCConfig, FlowControlConfig, MethodConfig, RILConfig, SiftConfig
+from srlab.config.method import BCConfig, FlowControlConfig, LMPConfig, MethodConfig, RILConfig, SiftConfig
 from srlab.config.network import HeadConfig, NetworkConfig, PoseHeadConfig
 from srlab.config.robot import RobotConfig
 from srlab.config.run import BudgetConfig, Config, LoggerConfig
@@ -37,6 +37,7 @@ def register_configs() -> None:
     cs.store(group="method", name="base_sift", node=SiftConfig)
     cs.store(group="method", name="base_bc", node=BCConfig)
     cs.store(group="method", name="base_ril", node=RILConfig)
+    cs.store(group="method", name="base_lmp", node=LMPConfig)
     cs.store(group="collector", name="base_collector", node=CollectorConfig)
     cs.store(group="collector", name="base_active", node=ActiveCollectorConfig)
     cs.store(group="network", name="base_network", node=NetworkConfig)

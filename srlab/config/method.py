@@ -148,3 +148,25 @@ class RILConfig(BCConfig):
         require(self.low_window >= 1, "method.low_window", f"must be >= 1, got {self.low_window}")
         require(self.high_window is None or self.high_window >= 1, "method.high_window",
                 f"must be >= 1 or null, got {self.high_window}")
+
+
+@dataclass
+class LMPConfig(BCConfig):
+    """Latent Motor Plans (srlab/methods/lmp.py): BC's ``demos``, a plan recogniser and
+    proposer and a plan-conditioned policy towards a goal image. Results name it lmp_<demos>."""
+
+    # Lynch et al.'s kappa: training windows of this many control steps, replanning as often.
+    window: int = 32
+    # The window is read every this many steps (a 2-core CPU's share of Lynch et al.'s all).
+    stride: int = 4
+    # The latent plan's dimensions and the KL's weight (beta < 1 keeps the plan in use).
+    latent: int = 16
+    beta: float = 0.01
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        require(self.stride >= 1, "method.stride", f"must be >= 1, got {self.stride}")
+        require(self.window >= self.stride and self.window % self.stride == 0, "method.window",
+                f"must be a multiple of method.stride ({self.stride}), got {self.window}")
+        require(self.latent >= 1, "method.latent", f"must be >= 1, got {self.latent}")
+        require(self.beta >= 0, "method.beta", f"must be >= 0, got {self.beta}")

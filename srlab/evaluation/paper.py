@@ -11,6 +11,9 @@ TABLE1 = {
     # Relay Imitation Learning on 1 and 20 demos (method=ril, srlab/methods/ril.py).
     "ril_1": dict(zip(TASKS, (0, 0, 0, 0, 0, 3, 2, 2))),
     "ril_20": dict(zip(TASKS, (60, 52, 38, 17, 18, 37, 48, 52))),
+    # Latent Motor Plans on 1 and 20 demos (method=lmp, srlab/methods/lmp.py).
+    "lmp_1": dict(zip(TASKS, (3, 0, 0, 0, 0, 0, 0, 0))),
+    "lmp_20": dict(zip(TASKS, (62, 48, 38, 23, 20, 33, 50, 53))),
     "self_replay_random": {"cup": 83, "fork": 63, "stack": 58, "cut": 57, "insert": 77, "push": 63,
                "pan": 62, "hammer": 62},
     "self_replay_active": {"cup": 88, "fork": 83, "stack": 73, "cut": 73, "insert": 73, "push": 77,

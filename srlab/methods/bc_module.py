@@ -175,17 +175,18 @@ class BCModule(DemoPolicyModule):
                 "grip_prob": torch.sigmoid(out["grip_logit"]).cpu().numpy()}
 
 
-def build_module(cfg, module_class: type[DemoPolicyModule] | None = None) -> DemoPolicyModule:
+def build_module(cfg, module_class: type[DemoPolicyModule] | None = None,
+                 **extra) -> DemoPolicyModule:
     """The network (``module_class``, :class:`BCModule` by default) from a run's config: the
     task's keypoints, the ``network`` group's encoder, hidden layers and optimiser, the
-    robot's image size and limits."""
+    robot's image size and limits; ``extra``: the class's own arguments."""
     net = cfg.network
     limits = velocity_limits(cfg.robot.max_linear_speed, cfg.robot.max_yaw_rate)
     return (module_class or BCModule)(
         keypoints=cfg.task.keypoints, hidden=tuple(net.hidden), image_size=cfg.robot.image_size,
         encoder=dict(net.encoder), lr=net.lr, lr_schedule=net.lr_schedule,
         weight_decay=net.weight_decay, recon_weight=net.recon_weight,
-        limits=tuple(float(v) for v in limits))
+        limits=tuple(float(v) for v in limits), **extra)
 
 
 def fit(cfg, run_dir: Path, frames: DemoFrames, logger=None) -> dict:

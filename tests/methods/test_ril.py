@@ -12,12 +12,12 @@ import torch
 from srlab.config import ConfigError
 from srlab.evaluation.paper import paper_success
 from srlab.evaluation.policy import Observation
-from srlab.methods.bc_module import DemoFrames, build_module
+from srlab.methods.bc_module import build_module
 from srlab.methods.method import make_method
 from srlab.methods.ril import RelayImitation, RILPolicy
 from srlab.methods.ril_module import RelayFrameSet, RILModule, fit, last_frames, load_module
 
-from conftest import run_srlab, typed_config
+from conftest import run_srlab, sequence_frames, typed_config
 
 
 def test_ril_composes_with_bcs_phases_a_key_per_number_of_demos_and_the_papers_numbers():
@@ -40,21 +40,6 @@ def test_ril_composes_with_bcs_phases_a_key_per_number_of_demos_and_the_papers_n
 def test_a_bad_value_names_its_key(override, key):
     with pytest.raises(ConfigError, match=f"^{key}: "):
         typed_config("method=ril", override)
-
-
-def sequence_frames(demos: int = 3, steps: int = 20) -> DemoFrames:
-    """Each demo a bright square sliding left to right, its velocity towards the right; frame
-    ``k`` of the whole set has pixel (0, 0) = k, so a test can read which frame a goal is."""
-    n = demos * steps
-    images = np.full((n, 64, 64, 3), 90, np.uint8)
-    for k in range(n):
-        x = 8 + 2 * (k % steps)
-        images[k, 26:38, x:x + 12] = (240, 200, 40)
-        images[k, 0, 0] = k
-    velocity = np.tile([[0.5, 0.0, 0.0, 0.0]], (n, 1)).astype(np.float32)
-    grip = ((np.arange(n) % steps) >= steps // 2).astype(np.float32)
-    return DemoFrames(images=images, velocity=velocity, grip=grip,
-                      demo=np.repeat(np.arange(demos), steps))
 
 
 def test_last_frames_are_each_frames_demo_end():
