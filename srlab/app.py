@@ -138,13 +138,14 @@ def eval_settings(cfg: Config, record: dict) -> dict:
                   if key.startswith("network.") and is_test_time(key)
                   and old.get(key, defaults.get(key)) != value}
     return {"perturbations": perturbations, "controller": controller,
-            "oracle_parts": list(cfg.eval.oracle)}
+            "oracle_parts": list(cfg.eval.oracle), "interaction": cfg.eval.interaction}
 
 
 def is_clean(settings: dict) -> bool:
     p = settings["perturbations"]
     return not (p["distractors"] or p["lighting_moved"] or p["disturbance"]
-                or settings["controller"] or settings["oracle_parts"])
+                or settings["controller"] or settings["oracle_parts"]
+                or settings.get("interaction", "replay") != "replay")
 
 
 def phase_eval(cfg: Config, task, robot, run_dir: Path, demo: Demo, logger, record: dict,
@@ -173,6 +174,7 @@ def phase_eval(cfg: Config, task, robot, run_dir: Path, demo: Demo, logger, reco
         perturbed.update(disturbance_summary(records))
     return {**summary, "kind": "eval", "per_episode": records, "perturbations": perturbed,
             "controller": settings["controller"], "oracle_parts": settings["oracle_parts"],
+            "interaction": getattr(policy, "facts", {"kind": settings["interaction"]}),
             "clean": is_clean(settings), "max_episode_steps": max_steps,
             "first_failures": failure_counts(records)}
 
@@ -258,6 +260,9 @@ def run(cfg: Config, run_dir: Path, overrides: list[str] | None = None) -> dict:
     if cfg.data_from is not None and not method.lends_collection:
         raise ConfigError(f"data_from: method {method.key(cfg)} does not train on a Self-Replay "
                           "collection; data_from lends one to method=self_replay only")
+    if cfg.eval.interaction != "replay" and not method.learns_interaction:
+        raise ConfigError(f"eval.interaction: method {method.key(cfg)} has no interaction "
+                          "to learn; eval.interaction=learned is for method=self_replay")
     check_fits_run(cfg, record, run_dir)
     check_inputs(cfg, task, run_dir, record, trains="train" in has)
     source = data_source(cfg, record, run_dir)

@@ -17,6 +17,10 @@ RETURN_NOISE = 13  # sub-stream of COLLECT for the disturbances of collector.ret
 # from (seed, BC_DEMOS, 0, k, attempt), apart from the run's own demo and the test set) and
 # the demos it holds out for validation (seed, BC_DEMOS, 1).
 BC_DEMOS = 14
+# The learned-interaction comparison's operator demos of each stage's interaction
+# (srlab/methods/learned_interaction.py): demo k of stage j from (seed, INTERACTION_DEMOS, j, k,
+# attempt).
+INTERACTION_DEMOS = 15
 
 
 def generator(*key: int) -> np.random.Generator:

@@ -10,6 +10,8 @@ from omegaconf import MISSING
 
 from srlab.config.base import ORACLE_PARTS, PHASES, require
 
+INTERACTIONS = ("replay", "learned")
+
 
 @dataclass
 class LabelConfig:
@@ -97,6 +99,14 @@ class EvalConfig:
     # Diagnosis only: learned parts of the test-time controller replaced by the simulator's
     # truth, any of stage, reach, reached (srlab/evaluation/attribution.py).
     oracle: List[str] = field(default_factory=list)
+    # Each stage's interaction: replay (the paper's method: the demo's actions, open-loop) |
+    # learned (the paper's appendix: a BC policy per stage from operator demos that start near
+    # the bottleneck; srlab/methods/learned_interaction.py). Self-Replay only.
+    interaction: str = "replay"
+    # learned: operator demos per stage, starting up to (m across, m up, deg of yaw) off the
+    # true bottleneck.
+    interaction_demos: int = 10
+    interaction_start: List[float] = field(default_factory=lambda: [0.01, 0.005, 5.0])
 
     def __post_init__(self) -> None:
         bad = [p for p in self.oracle if p not in ORACLE_PARTS]
@@ -105,6 +115,13 @@ class EvalConfig:
         require(self.episodes > 0, "eval.episodes", f"must be > 0, got {self.episodes}")
         require(self.seed >= 0, "eval.seed", "must be >= 0")
         require(self.videos >= 0, "eval.videos", "must be >= 0")
+        require(self.interaction in INTERACTIONS, "eval.interaction",
+                f"one of {', '.join(INTERACTIONS)}, got {self.interaction!r}")
+        require(self.interaction_demos >= 1, "eval.interaction_demos",
+                f"must be >= 1, got {self.interaction_demos}")
+        require(len(self.interaction_start) == 3 and min(self.interaction_start) >= 0,
+                "eval.interaction_start", "three non-negative numbers (m across, m up, deg), "
+                f"got {list(self.interaction_start)}")
         require(0 <= self.distractors <= 12, "eval.distractors",
                  f"must be in [0, 12], got {self.distractors}")
 

@@ -13,7 +13,7 @@ import numpy as np
 
 from srlab.demonstration.demo import reconstruct_held
 from srlab.evaluation.attribution import first_failure, true_stage
-from srlab.evaluation.policy import Observation, Policy
+from srlab.evaluation.policy import Act, Observation, Policy
 from srlab.evaluation.video import side_by_side, upscale
 from srlab.learning.labels import velocity_limits
 from srlab.seeding import eval_rng
@@ -51,6 +51,13 @@ def run_episode(task, robot, policy: Policy, demo, placement, max_steps: int,
             if i or not framed:
                 frame()
             robot.step(action)
+
+    def follow(act: Act) -> None:
+        """An interaction acted closed-loop: ``act.follow`` of every step's observation."""
+        for _ in range(len(act.actions)):
+            wrist = robot.observe()
+            frame(wrist)
+            robot.step(act.follow(Observation(wrist=wrist, pose=robot.pose(), step=robot.steps)))
 
     tolerance = (task.cfg.reached_position, math.radians(task.cfg.reached_yaw_deg))
     # Per stage, the yaw (deg, signed) from the gripper to the true bottleneck where the
@@ -91,7 +98,10 @@ def run_episode(task, robot, policy: Policy, demo, placement, max_steps: int,
             alignments.append(alignment)
             if disturbance is not None:
                 disturbance.stage_starts(j)
-            execute(act.actions, framed=False)
+            if act.follow is None:
+                execute(act.actions, framed=False)
+            else:
+                follow(act)
             alignment["progress_after"] = task.progress(robot)
             if j + 1 < demo.num_stages and len(turns) == j + 1:
                 turns.append(turn_deg(robot, demo, j + 1))

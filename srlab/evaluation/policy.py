@@ -11,7 +11,7 @@ the simulator in hand and say so.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Callable, Protocol
 
 import numpy as np
 
@@ -41,6 +41,10 @@ class Act:
     done: bool = False
     # The method's own numbers for this step (confidences, ...), kept beside the evaluation's.
     info: dict = field(default_factory=dict)
+    # With ``replay``: None, ``actions`` run open-loop (the demo's interaction); or a function
+    # of each step's observation giving that step's action, for ``len(actions)`` steps (an
+    # interaction acted closed-loop by a learnt policy).
+    follow: Callable[["Observation"], np.ndarray] | None = None
 
     def __post_init__(self) -> None:
         self.actions = np.atleast_2d(np.asarray(self.actions, float))

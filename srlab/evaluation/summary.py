@@ -85,6 +85,8 @@ def evaluation_label(record: dict) -> str:
     parts += [f"{k}={v}" for k, v in sorted((record.get("controller") or {}).items())]
     if record.get("oracle_parts"):
         parts.append("oracle=" + "+".join(record["oracle_parts"]))
+    if (record.get("interaction") or {}).get("kind", "replay") != "replay":
+        parts.append(f"interaction={record['interaction']['kind']}")
     return ", ".join(parts) or "-"
 
 

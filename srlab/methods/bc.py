@@ -123,20 +123,23 @@ def record_demos(task, robot, seed: int, n: int, max_attempts: int, run_dir: Pat
     return facts
 
 
-def demo_frames(task, run_dir: Path, n: int, limits: np.ndarray) -> DemoFrames:
-    """Every frame of demos 0..n-1 with its labels (:class:`srlab.methods.bc_module.DemoFrames`):
-    the velocity as fractions of ``limits`` (m/s x3, rad/s) clipped to [-1, 1], the grip."""
-    images, actions, index = [], [], []
-    for k in range(n):
-        trajectory = Demo.load(demo_path(run_dir, k), task=task.name,
-                               num_stages=task.num_stages).trajectory
-        images.append(trajectory["images"])
-        actions.append(trajectory["actions"])
-        index.append(np.full(len(trajectory["actions"]), k, dtype=np.int64))
-    actions = np.concatenate(actions)
-    return DemoFrames(images=np.concatenate(images),
+def labelled_frames(demos: list[tuple[np.ndarray, np.ndarray]], limits: np.ndarray) -> DemoFrames:
+    """Demos as (images (T, H, W, 3), actions (T, 5)) -> their frames with labels
+    (:class:`srlab.methods.bc_module.DemoFrames`): the velocity as fractions of ``limits``
+    (m/s x3, rad/s) clipped to [-1, 1], the grip closed where the action's is over 0.5."""
+    actions = np.concatenate([a for _, a in demos])
+    return DemoFrames(images=np.concatenate([i for i, _ in demos]),
                       velocity=np.clip(actions[:, :4] / limits, -1, 1).astype(np.float32),
-                      grip=(actions[:, 4] > 0.5).astype(np.float32), demo=np.concatenate(index))
+                      grip=(actions[:, 4] > 0.5).astype(np.float32),
+                      demo=np.concatenate([np.full(len(a), k, dtype=np.int64)
+                                           for k, (_, a) in enumerate(demos)]))
+
+
+def demo_frames(task, run_dir: Path, n: int, limits: np.ndarray) -> DemoFrames:
+    """Every frame of demos 0..n-1 with its labels (:func:`labelled_frames`)."""
+    trajectories = [Demo.load(demo_path(run_dir, k), task=task.name,
+                              num_stages=task.num_stages).trajectory for k in range(n)]
+    return labelled_frames([(t["images"], t["actions"]) for t in trajectories], limits)
 
 
 class BCPolicy:
@@ -157,7 +160,12 @@ class BCPolicy:
 
 
 class BehaviouralCloning(Method):
-    """BC-N (see the module): N demos, one network, its output executed."""
+    """BC-N (see the module): N demos, one network, its output executed. A method on the same
+    demos with other networks (RIL, LMP) sets ``fit`` (frames -> training facts) and
+    ``load_module`` to its own and gives its policy."""
+
+    fit = staticmethod(fit)
+    load_module = staticmethod(load_module)
 
     def key(self, cfg) -> str:
         """``bc_<N>``, so that BC-1 and BC-20 are told apart in summaries and the paper lookup."""
@@ -179,10 +187,10 @@ class BehaviouralCloning(Method):
     def train(self, cfg, task, run_dir: Path, logger) -> dict:
         limits = velocity_limits(cfg.robot.max_linear_speed, cfg.robot.max_yaw_rate)
         frames = demo_frames(task, run_dir, self.cfg.demos, limits)
-        return {"training": fit(cfg, run_dir, frames, logger)}
+        return {"training": self.fit(cfg, run_dir, frames, logger)}
 
     def policy(self, cfg, task, robot, run_dir: Path, demo) -> BCPolicy:
-        module = load_module(run_dir)
+        module = self.load_module(run_dir)
         return BCPolicy(module, np.asarray(module.hparams.limits, float))
 
     def effort(self, cfg, record: dict) -> dict:

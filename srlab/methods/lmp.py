@@ -36,53 +36,27 @@ Where it leaves choices open, what is done here, following Lynch et al.:
 
 from __future__ import annotations
 
-from pathlib import Path
-
-import numpy as np
 import torch
 
-from srlab.evaluation.policy import Act, Observation
-from srlab.learning.labels import velocity_limits
-from srlab.methods.bc import BehaviouralCloning, demo_frames
 from srlab.methods.lmp_module import fit, load_module
+from srlab.methods.ril import GoalConditioned, GoalPolicy
 
 
-class LMPPolicy:
+class LMPPolicy(GoalPolicy):
     """The proposer's plan, refreshed every ``replan_every`` steps, decoded every step (see
-    the module); ``goal``: the goal image (H, W, 3) uint8."""
+    the module)."""
 
-    def __init__(self, module, limits: np.ndarray, goal: np.ndarray, replan_every: int):
-        self.module, self.limits = module.eval(), np.asarray(limits, float)
-        self.replan_every = replan_every
-        with torch.no_grad():
-            self.goal = module.keypoints(goal)
-        self.plan: torch.Tensor | None = None
-        self.steps = 0
+    def propose(self, present: torch.Tensor) -> torch.Tensor:
+        return self.module.prior(present, self.goal)[0]
 
-    def reset(self) -> None:
-        self.plan, self.steps = None, 0
-
-    @torch.no_grad()
-    def act(self, observation: Observation) -> Act:
-        present = self.module.keypoints(observation.wrist)
-        if self.plan is None or self.steps % self.replan_every == 0:
-            self.plan = self.module.prior(present, self.goal)[0]
-        self.steps += 1
-        out = self.module.act(present, self.goal, self.plan)
-        velocity = np.clip(out["velocity"][0].numpy(), -1, 1) * self.limits
-        grip = float(torch.sigmoid(out["grip_logit"][0]))
-        return Act(np.append(velocity, float(grip > 0.5)), stage=None, info={"grip_prob": grip})
+    def decode(self, present: torch.Tensor) -> dict[str, torch.Tensor]:
+        return self.module.act(present, self.goal, self.plan)
 
 
-class LatentMotorPlans(BehaviouralCloning):
+class LatentMotorPlans(GoalConditioned):
     """LMP-N (see the module): BC's N demos, a latent-plan goal-conditioned policy."""
 
-    def train(self, cfg, task, run_dir: Path, logger) -> dict:
-        limits = velocity_limits(cfg.robot.max_linear_speed, cfg.robot.max_yaw_rate)
-        frames = demo_frames(task, run_dir, self.cfg.demos, limits)
-        return {"training": fit(cfg, run_dir, frames, logger)}
-
-    def policy(self, cfg, task, robot, run_dir: Path, demo) -> LMPPolicy:
-        module = load_module(run_dir)
-        return LMPPolicy(module, np.asarray(module.hparams.limits, float),
-                         demo.trajectory["images"][-1], self.cfg.window)
+    fit = staticmethod(fit)
+    load_module = staticmethod(load_module)
+    policy_class = LMPPolicy
+    replan_key = "window"

@@ -25,6 +25,9 @@ class Method(ABC):
     # run can lend (``data_from``); a method that collects something else (BC's demos) or
     # nothing says False, and ``data_from`` is refused for it.
     lends_collection: bool = False
+    # True where ``eval.interaction=learned`` can put a learnt policy in place of the replayed
+    # interactions (srlab/methods/learned_interaction.py); False: refused for it.
+    learns_interaction: bool = False
 
     def __init__(self, cfg) -> None:
         """``cfg``: the method's node of the config (a :class:`srlab.config.MethodConfig`)."""

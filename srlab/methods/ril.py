@@ -43,48 +43,75 @@ import numpy as np
 import torch
 
 from srlab.evaluation.policy import Act, Observation
-from srlab.learning.labels import velocity_limits
-from srlab.methods.bc import BehaviouralCloning, demo_frames
+from srlab.methods.bc import BehaviouralCloning
 from srlab.methods.ril_module import fit, load_module
 
 
-class RILPolicy:
-    """The high level's subgoal, refreshed every ``replan_every`` steps, and the low level's
-    action towards it (see the module); ``goal``: the goal image (H, W, 3) uint8."""
+class GoalPolicy:
+    """A goal-conditioned policy on a module's keypoints (RIL's, LMP's): every
+    ``replan_every`` steps a new plan from the present and the goal (:meth:`propose`), every
+    step the action from the present and the plan (:meth:`decode`); ``goal``: the goal image
+    (H, W, 3) uint8. A subclass gives the two."""
 
     def __init__(self, module, limits: np.ndarray, goal: np.ndarray, replan_every: int):
         self.module, self.limits = module.eval(), np.asarray(limits, float)
         self.replan_every = replan_every
         with torch.no_grad():
             self.goal = module.keypoints(goal)
-        self.subgoal: torch.Tensor | None = None
+        self.plan: torch.Tensor | None = None
         self.steps = 0
 
+    def propose(self, present: torch.Tensor) -> torch.Tensor:
+        raise NotImplementedError
+
+    def decode(self, present: torch.Tensor) -> dict[str, torch.Tensor]:
+        raise NotImplementedError
+
     def reset(self) -> None:
-        self.subgoal, self.steps = None, 0
+        self.plan, self.steps = None, 0
 
     @torch.no_grad()
     def act(self, observation: Observation) -> Act:
         present = self.module.keypoints(observation.wrist)
-        if self.subgoal is None or self.steps % self.replan_every == 0:
-            self.subgoal = self.module.subgoal(present, self.goal)
+        if self.plan is None or self.steps % self.replan_every == 0:
+            self.plan = self.propose(present)
         self.steps += 1
-        out = self.module.act(present, self.subgoal)
+        out = self.decode(present)
         velocity = np.clip(out["velocity"][0].numpy(), -1, 1) * self.limits
         grip = float(torch.sigmoid(out["grip_logit"][0]))
         return Act(np.append(velocity, float(grip > 0.5)), stage=None, info={"grip_prob": grip})
 
 
-class RelayImitation(BehaviouralCloning):
+class RILPolicy(GoalPolicy):
+    """The high level's subgoal, refreshed every ``replan_every`` steps, and the low level's
+    action towards it (see the module)."""
+
+    def propose(self, present: torch.Tensor) -> torch.Tensor:
+        return self.module.subgoal(present, self.goal)
+
+    def decode(self, present: torch.Tensor) -> dict[str, torch.Tensor]:
+        return self.module.act(present, self.plan)
+
+
+class GoalConditioned(BehaviouralCloning):
+    """A method on BC's demos whose policy (``policy_class``, a :class:`GoalPolicy`) heads for
+    the goal image, the last wrist frame of the run's own demo, replanning every
+    ``method.<replan_key>`` steps."""
+
+    policy_class: type[GoalPolicy]
+    replan_key: str
+
+    def policy(self, cfg, task, robot, run_dir: Path, demo) -> GoalPolicy:
+        module = self.load_module(run_dir)
+        return self.policy_class(module, np.asarray(module.hparams.limits, float),
+                                 demo.trajectory["images"][-1],
+                                 getattr(self.cfg, self.replan_key))
+
+
+class RelayImitation(GoalConditioned):
     """RIL-N (see the module): BC's N demos, a two-level goal-conditioned policy."""
 
-    def train(self, cfg, task, run_dir: Path, logger) -> dict:
-        limits = velocity_limits(cfg.robot.max_linear_speed, cfg.robot.max_yaw_rate)
-        frames = demo_frames(task, run_dir, self.cfg.demos, limits)
-        return {"training": fit(cfg, run_dir, frames, logger)}
-
-    def policy(self, cfg, task, robot, run_dir: Path, demo) -> RILPolicy:
-        module = load_module(run_dir)
-        goal = demo.trajectory["images"][-1]
-        return RILPolicy(module, np.asarray(module.hparams.limits, float), goal,
-                         self.cfg.replan_every)
+    fit = staticmethod(fit)
+    load_module = staticmethod(load_module)
+    policy_class = RILPolicy
+    replan_key = "replan_every"

@@ -16,6 +16,7 @@ from srlab.data.dataset import TrajectoryStore
 from srlab.learning.labels import velocity_limits
 from srlab.learning.train import load_policy, train
 from srlab.methods.controller import SelfReplayController
+from srlab.methods.learned_interaction import learned_interaction
 from srlab.methods.method import Method
 from srlab.methods.oracle_parts import OracleParts
 
@@ -52,6 +53,7 @@ def make_controller(cfg, networks, demo) -> SelfReplayController:
 
 class SelfReplay(Method):
     lends_collection = True
+    learns_interaction = True
 
     def key(self, cfg) -> str:
         return f"{self.cfg.name}_{cfg.collector.name}"
@@ -78,7 +80,9 @@ class SelfReplay(Method):
 
     def policy(self, cfg, task, robot, run_dir: Path, demo):
         controller = make_controller(cfg, load_policy(cfg, run_dir), demo)
-        if not cfg.eval.oracle:
-            return controller
-        limits = velocity_limits(cfg.robot.max_linear_speed, cfg.robot.max_yaw_rate)
-        return OracleParts(controller, cfg.eval.oracle, task, robot, cfg.labels, limits)
+        if cfg.eval.oracle:
+            limits = velocity_limits(cfg.robot.max_linear_speed, cfg.robot.max_yaw_rate)
+            controller = OracleParts(controller, cfg.eval.oracle, task, robot, cfg.labels, limits)
+        if cfg.eval.interaction == "learned":
+            controller = learned_interaction(cfg, task, robot, demo, run_dir, controller)
+        return controller
