@@ -13,7 +13,7 @@ name: ril
 demos: 20
 val_fraction: 0.1
 max_attempts: 3
-# Gupta et al.'s high level decides every H = 30 steps; the low level's window is as long.
+# Gupta et al.'s high level decides every H = 30 steps; the low level's window is as long (a choice).
 replan_every: 30
 low_window: 30
 # The high level's window; null: to the end of the demo (the test-time goal is a demo's end).

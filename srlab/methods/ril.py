@@ -21,10 +21,11 @@ RIL-20 in Table 1 (cup 0 and 60, fork 0 and 52, stack 0 and 38, cut 0 and 17, in
 Where it leaves choices open, what is done here, following Gupta et al.:
 
 - Relay relabelling as they describe it; the high level decides every 30 control steps,
-  its subgoal held fixed meanwhile (their H = 30), and the low level's window is as long
-  (``method.replan_every``, ``method.low_window``: W_l = H, so a subgoal is one the low level
-  learnt to reach in that time). The high level's window reaches to the demo's end
-  (``method.high_window`` null; they leave W_h open): the test-time goal is a demo's end.
+  its subgoal held fixed meanwhile (their H = 30, ``method.replan_every``). The windows are
+  choices made here (their project page gives no W_l or W_h): the low level's as long as H
+  (``method.low_window`` = 30, so a subgoal is one the low level learnt to reach in that
+  time), the high level's to the demo's end (``method.high_window`` null), since the
+  test-time goal is a demo's end.
 - Goals are images. Gupta et al.'s goals are states; with a wrist camera the state is the
   image, so the high level proposes the subgoal in the DSAE's keypoint space (see
   :mod:`srlab.methods.ril_module`). The network is BC's: the ``network`` group's DSAE and MLP
