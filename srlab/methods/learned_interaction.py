@@ -43,6 +43,7 @@ import numpy as np
 
 from srlab.config import ConfigError
 from srlab.data.npzio import read_npz, write_npz
+from srlab.demonstration.operator import DemoFailed
 from srlab.demonstration.oracle import oracle_stage
 from srlab.evaluation.policy import Act, Observation
 from srlab.learning.labels import velocity_limits
@@ -93,8 +94,8 @@ def give_interaction(task, robot, demo, seed: int, stage: int, k: int, start: tu
             robot.step(action)
         if task.progress(robot) > stage:
             return {"images": np.stack(images), "actions": np.stack(actions)}, attempt
-    raise ConfigError(f"eval.interaction: the operator failed interaction demo {k} of stage "
-                      f"{stage} {max_attempts} times")
+    raise DemoFailed(f"eval.interaction: the operator failed interaction demo {k} of stage "
+                     f"{stage} {max_attempts} times")
 
 
 def record_interactions(cfg, task, robot, demo, run_dir: Path) -> list[list[dict]]:
