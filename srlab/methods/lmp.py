@@ -22,7 +22,8 @@ Where it leaves choices open, what is done here, following Lynch et al.:
 - Windows of 32 control steps, the goal the window's last frame, replanning every 32 steps at
   test time (their kappa = 32; ``method.window``); a bidirectional recurrent recogniser;
   Gaussian posterior and prior with diagonal covariance; the KL weighted by beta < 1 to keep
-  the plan from being ignored (``method.beta`` = 0.01; they give no number here).
+  the plan from being ignored (``method.beta`` = 0.01, a choice: their project page gives
+  no number).
 - The networks see the wrist image through BC's DSAE (the ``network`` group's), as the paper
   says; the policy is an MLP on the present's and the goal's keypoints and the plan, the
   reaching networks' kind of head (Lynch et al.'s is recurrent).
