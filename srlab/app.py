@@ -145,7 +145,7 @@ def is_clean(settings: dict) -> bool:
     p = settings["perturbations"]
     return not (p["distractors"] or p["lighting_moved"] or p["disturbance"]
                 or settings["controller"] or settings["oracle_parts"]
-                or settings.get("interaction", "replay") != "replay")
+                or settings["interaction"] != "replay")
 
 
 def phase_eval(cfg: Config, task, robot, run_dir: Path, demo: Demo, logger, record: dict,

@@ -43,6 +43,12 @@ def write_npz(path: Path, arrays: Mapping[str, np.ndarray], meta: Mapping[str, A
     tmp.replace(path)
 
 
+def read_meta(path: Path) -> dict[str, Any] | None:
+    """The meta of a file written by :func:`write_npz`, without reading its arrays."""
+    with zipfile.ZipFile(path) as zf:
+        return json.loads(zf.read("meta.json")) if "meta.json" in zf.namelist() else None
+
+
 def read_npz(path: Path) -> tuple[dict[str, np.ndarray], dict[str, Any] | None]:
     """Arrays and meta of a file written by :func:`write_npz`; raises on a corrupt file."""
     with zipfile.ZipFile(path) as zf:

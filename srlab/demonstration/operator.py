@@ -114,9 +114,16 @@ class ScriptedOperator:
     @staticmethod
     def _fill_reach_actions(traj, start: int, robot) -> None:
         """Label reach steps with the gripper-frame velocity that took each pose to the next."""
-        poses = traj["poses"][start:] + [robot.pose()]
-        for k in range(start, len(traj["actions"])):
-            delta = poses[k - start + 1] - poses[k - start]
-            delta[3] = wrap_angle(delta[3])
-            velocity = world_to_gripper(delta / robot.dt, poses[k - start][3])
-            traj["actions"][k] = np.append(velocity, robot.grip_command())
+        traj["actions"][start:] = executed_actions(traj["poses"][start:] + [robot.pose()], robot)
+
+
+def executed_actions(poses: list, robot) -> list[np.ndarray]:
+    """The actions (gripper-frame velocity, the grip ``robot`` holds) that took each of
+    ``poses`` (world, one per control step, the last where the steps ended) to the next."""
+    actions = []
+    for before, after in zip(poses[:-1], poses[1:]):
+        delta = after - before
+        delta[3] = wrap_angle(delta[3])
+        actions.append(np.append(world_to_gripper(delta / robot.dt, before[3]),
+                                 robot.grip_command()))
+    return actions

@@ -53,11 +53,15 @@ def run_episode(task, robot, policy: Policy, demo, placement, max_steps: int,
             robot.step(action)
 
     def follow(act: Act) -> None:
-        """An interaction acted closed-loop: ``act.follow`` of every step's observation."""
-        for _ in range(len(act.actions)):
+        """The rest of an interaction acted closed-loop: ``act.follow`` of every step's
+        observation, until it says the interaction is over (or the step limit)."""
+        while robot.steps < max_steps:
             wrist = robot.observe()
+            action = act.follow(Observation(wrist=wrist, pose=robot.pose(), step=robot.steps))
+            if action is None:
+                return
             frame(wrist)
-            robot.step(act.follow(Observation(wrist=wrist, pose=robot.pose(), step=robot.steps)))
+            robot.step(action)
 
     tolerance = (task.cfg.reached_position, math.radians(task.cfg.reached_yaw_deg))
     # Per stage, the yaw (deg, signed) from the gripper to the true bottleneck where the
@@ -98,9 +102,8 @@ def run_episode(task, robot, policy: Policy, demo, placement, max_steps: int,
             alignments.append(alignment)
             if disturbance is not None:
                 disturbance.stage_starts(j)
-            if act.follow is None:
-                execute(act.actions, framed=False)
-            else:
+            execute(act.actions, framed=False)
+            if act.follow is not None:
                 follow(act)
             alignment["progress_after"] = task.progress(robot)
             if j + 1 < demo.num_stages and len(turns) == j + 1:

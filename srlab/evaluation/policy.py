@@ -41,10 +41,10 @@ class Act:
     done: bool = False
     # The method's own numbers for this step (confidences, ...), kept beside the evaluation's.
     info: dict = field(default_factory=dict)
-    # With ``replay``: None, ``actions`` run open-loop (the demo's interaction); or a function
-    # of each step's observation giving that step's action, for ``len(actions)`` steps (an
-    # interaction acted closed-loop by a learnt policy).
-    follow: Callable[["Observation"], np.ndarray] | None = None
+    # With ``replay``, an interaction acted closed-loop by a learnt policy: after ``actions``,
+    # a function of each next step's observation giving that step's action, or None once the
+    # interaction is over. None: ``actions`` is the whole interaction (the demo's, open-loop).
+    follow: Callable[["Observation"], np.ndarray | None] | None = None
 
     def __post_init__(self) -> None:
         self.actions = np.atleast_2d(np.asarray(self.actions, float))

@@ -142,6 +142,14 @@ def demo_frames(task, run_dir: Path, n: int, limits: np.ndarray) -> DemoFrames:
     return labelled_frames([(t["images"], t["actions"]) for t in trajectories], limits)
 
 
+def network_act(velocity: np.ndarray, grip_prob: float, limits: np.ndarray) -> Act:
+    """One control step of a policy network: its [-1, 1] velocity (4,) scaled by ``limits``
+    (m/s x3, rad/s), the grip closed where its probability exceeds 0.5."""
+    velocity = np.clip(velocity, -1, 1) * limits
+    return Act(np.append(velocity, float(grip_prob > 0.5)), stage=None,
+               info={"grip_prob": float(grip_prob)})
+
+
 class BCPolicy:
     """The trained network's output executed every control step (see the module);
     ``limits`` (m/s x3, rad/s) scale its [-1, 1] velocity."""
@@ -154,9 +162,7 @@ class BCPolicy:
 
     def act(self, observation: Observation) -> Act:
         out = self.module.predict(observation.wrist)
-        velocity = np.clip(out["velocity"][0], -1, 1) * self.limits
-        grip = float(out["grip_prob"][0])
-        return Act(np.append(velocity, float(grip > 0.5)), stage=None, info={"grip_prob": grip})
+        return network_act(out["velocity"][0], float(out["grip_prob"][0]), self.limits)
 
 
 class BehaviouralCloning(Method):

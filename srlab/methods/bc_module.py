@@ -14,8 +14,10 @@ Frames (F of them, from D demos):
 from __future__ import annotations
 
 import logging
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import lightning as L
 import numpy as np
@@ -46,6 +48,27 @@ class DemoFrames:
 
     def __len__(self) -> int:
         return len(self.grip)
+
+
+def last_frames(demo: np.ndarray) -> np.ndarray:
+    """(F,) for every frame the index of its demo's last frame (a demo's frames are
+    consecutive, in time order)."""
+    ends = np.flatnonzero(np.append(demo[1:] != demo[:-1], True))
+    return ends[np.searchsorted(ends, np.arange(len(demo)))]
+
+
+class DemoTensors(Dataset):
+    """Every frame of the demos as tensors (``images``, ``velocity``, ``grip``) and each
+    frame's demo's last frame (``last``), for data sets that read other frames than the one
+    they are at (goals, windows: RIL's, LMP's). ``epoch``: set by
+    :class:`srlab.learning.datamodule.EpochShuffle` at the start of every epoch."""
+
+    def __init__(self, frames: DemoFrames):
+        self.images = torch.from_numpy(np.ascontiguousarray(frames.images))
+        self.velocity = torch.from_numpy(frames.velocity.astype(np.float32))
+        self.grip = torch.from_numpy(frames.grip.astype(np.float32))
+        self.last = last_frames(frames.demo)
+        self.epoch = 0
 
 
 def validation_demos(demos: int, val_fraction: float, seed: int) -> np.ndarray:
@@ -88,7 +111,7 @@ class DemoDataModule(SplitDataModule):
         self.demos = demos
 
 
-class DemoPolicyModule(L.LightningModule):
+class DemoPolicyModule(L.LightningModule, ABC):
     """What every network trained on the operator's demos shares (BC's, RIL's): uint8 frames
     in, ``losses(batch)`` (a dict with ``loss``, the total) logged per step and per epoch, Adam
     (``lr_schedule="cosine"``: to 1% of ``lr`` over the fit, as Self-Replay's). A subclass
@@ -109,8 +132,9 @@ class DemoPolicyModule(L.LightningModule):
         """uint8 (B, H, W, 3) or (H, W, 3) -> float (B, 3, H, W) in [0, 1], module's device."""
         return frames_to_input(images, self.device)
 
+    @abstractmethod
     def losses(self, batch: dict) -> dict[str, torch.Tensor]:
-        raise NotImplementedError
+        """``loss`` (the total to minimise) and whatever else is logged, for one batch."""
 
     def training_step(self, batch: dict, batch_idx: int) -> torch.Tensor:
         losses = self.losses(batch)
@@ -191,16 +215,18 @@ def build_module(cfg, module_class: type[DemoPolicyModule] | None = None,
 
 def fit(cfg, run_dir: Path, frames: DemoFrames, logger=None) -> dict:
     """Train BC on ``frames`` (:func:`fit_on_demos`)."""
-    L.seed_everything(cfg.seed, workers=True, verbose=False)
     data = DemoDataModule(frames, cfg.budget.batch_size, cfg.seed, cfg.method.val_fraction)
-    return fit_on_demos(cfg, run_dir, data, build_module(cfg), logger)
+    return fit_on_demos(cfg, run_dir, data, lambda: build_module(cfg), logger)
 
 
-def fit_on_demos(cfg, run_dir: Path, data, module: DemoPolicyModule, logger=None) -> dict:
-    """``budget.epochs`` of ``module`` on ``data`` (a data module split by whole demos, with
-    ``demos`` and ``val_demos``); writes ``run_dir/policy.ckpt`` (while it runs,
-    ``checkpoints/last.ckpt``, from which an interrupted fit resumes); returns the training
-    facts for results.json. Seed first (``L.seed_everything``), then build ``module``."""
+def fit_on_demos(cfg, run_dir: Path, data, build: Callable[[], DemoPolicyModule], logger=None,
+                 seed: int | None = None) -> dict:
+    """``budget.epochs`` of the module ``build()`` makes, its weights drawn from ``seed``
+    (None: the run's), on ``data`` (a data module split by whole demos, with ``demos`` and
+    ``val_demos``); writes ``run_dir/policy.ckpt`` (while it runs, ``checkpoints/last.ckpt``,
+    from which an interrupted fit resumes); returns the training facts for results.json."""
+    L.seed_everything(cfg.seed if seed is None else seed, workers=True, verbose=False)
+    module = build()
     # (no demo held out, as with BC-1: nothing to validate on)
     trainer, seconds = resumable_fit(cfg, run_dir, module, data, logger,
                                      limit_val_batches=1.0 if len(data.val_set) else 0)

@@ -33,26 +33,24 @@ asks for them must be a clean one (no distractors, the light where training had 
 
 from __future__ import annotations
 
-import hashlib
 import logging
 import math
 from pathlib import Path
 
-import lightning as L
 import numpy as np
 
 from srlab.config import ConfigError
-from srlab.data.npzio import read_npz, write_npz
-from srlab.demonstration.operator import DemoFailed
+from srlab.data.npzio import read_meta, read_npz, write_npz
+from srlab.demonstration.demo import file_sha256
+from srlab.demonstration.operator import DemoFailed, executed_actions
 from srlab.demonstration.oracle import oracle_stage
 from srlab.evaluation.policy import Act, Observation
 from srlab.learning.labels import velocity_limits
-from srlab.methods.bc import labelled_frames
+from srlab.methods.bc import BCPolicy, demo_path, labelled_frames
 from srlab.methods.bc_module import (
     BCModule, DemoDataModule, DemoFrames, build_module, fit_on_demos, load_module,
 )
 from srlab.seeding import INTERACTION_DEMOS, generator
-from srlab.sim.geometry import wrap_angle, world_to_gripper
 
 log = logging.getLogger("srlab")
 INTERACTION_DIR = "interaction"
@@ -60,6 +58,7 @@ VAL_FRACTION = 0.1  # of each stage's demos, held out for validation (whole demo
 
 
 def stage_dir(run_dir: Path, stage: int) -> Path:
+    """Where ``stage``'s interaction demos (``demos/``, as BC's) and f_BC (``policy.ckpt``) are."""
     return Path(run_dir) / INTERACTION_DIR / f"stage_{stage}"
 
 
@@ -82,12 +81,7 @@ def give_interaction(task, robot, demo, seed: int, stage: int, k: int, start: tu
         images, poses = [], []
         robot.move_to(goal, on_step=lambda: (images.append(robot.observe()),
                                              poses.append(robot.pose())))
-        poses.append(robot.pose())
-        actions = []
-        for a, b in zip(poses[:-1], poses[1:]):
-            delta = b - a
-            delta[3] = wrap_angle(delta[3])
-            actions.append(np.append(world_to_gripper(delta / robot.dt, a[3]), robot.grip_command()))
+        actions = executed_actions(poses + [robot.pose()], robot)
         for action in demo.interaction_actions[stage]:
             images.append(robot.observe())
             actions.append(np.asarray(action, float))
@@ -106,10 +100,9 @@ def record_interactions(cfg, task, robot, demo, run_dir: Path) -> list[list[dict
     for stage in range(task.num_stages):
         stage_facts = []
         for k in range(e.interaction_demos):
-            path = stage_dir(run_dir, stage) / "demos" / f"demo_{k:03d}.npz"
+            path = demo_path(stage_dir(run_dir, stage), k)
             if path.exists():
-                arrays, meta = read_npz(path)
-                attempt = int(meta["attempt"])
+                meta = read_meta(path)
             else:
                 if e.distractors or e.lighting.moved:
                     raise ConfigError("eval.interaction: learned records its demonstrations "
@@ -117,18 +110,19 @@ def record_interactions(cfg, task, robot, demo, run_dir: Path) -> list[list[dict
                                       "eval.distractors, no eval.lighting.moved)")
                 arrays, attempt = give_interaction(task, robot, demo, cfg.seed, stage, k,
                                                    tuple(e.interaction_start), 3)
+                meta = {"stage": stage, "demo": k, "attempt": attempt,
+                        "steps": len(arrays["actions"])}
                 path.parent.mkdir(parents=True, exist_ok=True)
-                write_npz(path, arrays, {"stage": stage, "demo": k, "attempt": attempt})
-            stage_facts.append({"steps": int(len(arrays["actions"])), "attempt": attempt,
-                                "sha256": hashlib.sha256(path.read_bytes()).hexdigest()})
+                write_npz(path, arrays, meta)
+            stage_facts.append({"steps": int(meta["steps"]), "attempt": int(meta["attempt"]),
+                                "sha256": file_sha256(path)})
         facts.append(stage_facts)
     return facts
 
 
 def stage_frames(run_dir: Path, stage: int, demos: int, limits: np.ndarray) -> DemoFrames:
     """Stage ``stage``'s demos as BC's frames (:func:`srlab.methods.bc.labelled_frames`)."""
-    arrays = [read_npz(stage_dir(run_dir, stage) / "demos" / f"demo_{k:03d}.npz")[0]
-              for k in range(demos)]
+    arrays = [read_npz(demo_path(stage_dir(run_dir, stage), k))[0] for k in range(demos)]
     return labelled_frames([(a["images"], a["actions"]) for a in arrays], limits)
 
 
@@ -140,20 +134,19 @@ def train_interactions(cfg, task, run_dir: Path) -> list[BCModule]:
         where = stage_dir(run_dir, stage)
         if not (where / "policy.ckpt").exists():
             frames = stage_frames(run_dir, stage, cfg.eval.interaction_demos, limits)
-            L.seed_everything(cfg.seed + stage, workers=True, verbose=False)
             data = DemoDataModule(frames, cfg.budget.batch_size, cfg.seed, VAL_FRACTION)
-            fit_on_demos(cfg, where, data, build_module(cfg))
+            fit_on_demos(cfg, where, data, lambda: build_module(cfg), seed=cfg.seed + stage)
         modules.append(load_module(where))
     return modules
 
 
 class LearnedInteraction:
     """``controller`` (a :class:`srlab.methods.controller.StagedReplay`) with every stage's
-    interaction acted by ``modules[j]`` (f_BC_j) for ``steps[j]`` control steps instead of
-    replayed: the evaluation runs it closed-loop (``Act.follow``)."""
+    interaction acted by ``policies[j]`` (f_BC_j) for ``steps[j]`` control steps instead of
+    replayed: the first step where r_j fires, the rest closed-loop through ``Act.follow``."""
 
-    def __init__(self, controller, modules: list, steps: list[int], facts: dict):
-        self.controller, self.modules, self.steps = controller, modules, steps
+    def __init__(self, controller, policies: list[BCPolicy], steps: list[int], facts: dict):
+        self.controller, self.policies, self.steps = controller, policies, steps
         self.facts = facts  # what results.json records of the interaction
 
     def reset(self) -> None:
@@ -163,24 +156,25 @@ class LearnedInteraction:
         act = self.controller.act(observation)
         if not act.replay:
             return act
-        module = self.modules[act.stage]
-        limits = np.asarray(module.hparams.limits, float)
+        policy, left = self.policies[act.stage], self.steps[act.stage] - 1
 
-        def follow(seen: Observation) -> np.ndarray:
-            out = module.predict(seen.wrist)
-            velocity = np.clip(out["velocity"][0], -1, 1) * limits
-            return np.append(velocity, float(out["grip_prob"][0] > 0.5))
+        def follow(seen: Observation) -> np.ndarray | None:
+            nonlocal left
+            if left <= 0:
+                return None
+            left -= 1
+            return policy.act(seen).actions[0]
 
-        placeholder = np.zeros((self.steps[act.stage], 5))
-        return Act(placeholder, stage=act.stage, replay=True, done=act.done, info=act.info,
-                   follow=follow)
+        return Act(policy.act(observation).actions, stage=act.stage, replay=True, done=act.done,
+                   info=act.info, follow=follow)
 
 
 def learned_interaction(cfg, task, robot, demo, run_dir: Path, controller) -> LearnedInteraction:
     """``controller`` with learned interactions (see the module), demos and f_BC made if
     missing."""
     facts = record_interactions(cfg, task, robot, demo, run_dir)
-    modules = train_interactions(cfg, task, run_dir)
+    policies = [BCPolicy(m, np.asarray(m.hparams.limits, float))
+                for m in train_interactions(cfg, task, run_dir)]
     steps = [int(round(np.mean([d["steps"] for d in stage]))) for stage in facts]
     record = {"kind": "learned", "demos_per_stage": cfg.eval.interaction_demos,
               "steps_per_stage": steps,
@@ -188,4 +182,4 @@ def learned_interaction(cfg, task, robot, demo, run_dir: Path, controller) -> Le
               "resets": sum(1 + d["attempt"] for s in facts for d in s)}
     log.info("learned interaction: %d demos per stage, %s steps each", cfg.eval.interaction_demos,
              steps)
-    return LearnedInteraction(controller, modules, steps, record)
+    return LearnedInteraction(controller, policies, steps, record)

@@ -22,26 +22,23 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import lightning as L
 import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
-from torch.utils.data import Dataset
 
 from srlab.learning.datamodule import SplitDataModule
 from srlab.learning.networks import MLPHead
 from srlab.learning.train import load_checkpoint
 from srlab.methods.bc_module import (
-    DemoFrames, DemoPolicyModule, build_module, fit_on_demos, validation_demos,
+    DemoFrames, DemoPolicyModule, DemoTensors, build_module, fit_on_demos, validation_demos,
 )
-from srlab.methods.ril_module import last_frames
 from srlab.seeding import TRAIN, generator
 
 WINDOWS = 6  # the sub-stream of (seed, TRAIN) that shifts the windows' starts
 
 
-class WindowSet(Dataset):
+class WindowSet(DemoTensors):
     """Windows of the demos ``demos``: one in every ``stride`` frames of each, its start
     shifted per (seed, epoch, window). Items: ``images`` uint8 (n, H, W, 3), the window read
     every ``stride`` steps (n = window / stride), ``goal`` uint8 (H, W, 3), ``velocity``
@@ -49,14 +46,10 @@ class WindowSet(Dataset):
 
     def __init__(self, frames: DemoFrames, demos: np.ndarray, window: int, stride: int,
                  seed: int):
+        super().__init__(frames)
         self.window, self.stride, self.seed = window, stride, seed
-        self.last = last_frames(frames.demo)
         self.starts = np.flatnonzero(np.isin(frames.demo, demos)
                                      & (np.arange(len(frames)) % stride == 0))
-        self.images = torch.from_numpy(np.ascontiguousarray(frames.images))
-        self.velocity = torch.from_numpy(frames.velocity.astype(np.float32))
-        self.grip = torch.from_numpy(frames.grip.astype(np.float32))
-        self.epoch = 0  # set by EpochShuffle at the start of every epoch
 
     def __len__(self) -> int:
         return len(self.starts)
@@ -133,11 +126,12 @@ class LMPModule(DemoPolicyModule):
         present = keypoints.flatten(1)
         goal = self.keypoints(batch["goal"])
         actions = torch.cat([batch["velocity"], batch["grip"].unsqueeze(-1)], -1)
-        sequence, _ = self.recogniser(torch.cat([present.view(b, n, -1), actions], -1))
+        windows = present.view(b, n, -1)
+        sequence, _ = self.recogniser(torch.cat([windows, actions], -1))
         mean_q, log_std_q = self.posterior(sequence.mean(1)).chunk(2, 1)
         log_std_q = log_std_q.clamp(-5, 2)
         plan = mean_q + log_std_q.exp() * torch.randn_like(mean_q)
-        mean_p, log_std_p = self.prior(present.view(b, n, -1)[:, 0], goal)
+        mean_p, log_std_p = self.prior(windows[:, 0], goal)
         kl = (log_std_p - log_std_q + ((2 * log_std_q).exp() + (mean_q - mean_p) ** 2)
               / (2 * (2 * log_std_p).exp()) - 0.5).sum(1).mean()
         out = self.act(present, goal.repeat_interleave(n, 0), plan.repeat_interleave(n, 0))
@@ -156,12 +150,11 @@ class LMPModule(DemoPolicyModule):
 
 def fit(cfg, run_dir: Path, frames: DemoFrames, logger=None) -> dict:
     """Train LMP on ``frames`` (:func:`srlab.methods.bc_module.fit_on_demos`)."""
-    L.seed_everything(cfg.seed, workers=True, verbose=False)
     method = cfg.method
     data = WindowDataModule(frames, cfg.budget.batch_size, cfg.seed, method.val_fraction,
                             method.window, method.stride)
-    module = build_module(cfg, LMPModule, latent=method.latent, beta=method.beta)
-    facts = fit_on_demos(cfg, run_dir, data, module, logger)
+    facts = fit_on_demos(cfg, run_dir, data, lambda: build_module(
+        cfg, LMPModule, latent=method.latent, beta=method.beta), logger)
     # (fit_on_demos counts the data module's items, here windows; results.json counts frames)
     read = method.window // method.stride
     is_val = np.isin(frames.demo, data.val_demos)

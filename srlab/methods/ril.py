@@ -38,17 +38,18 @@ Where it leaves choices open, what is done here, following Gupta et al.:
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from srlab.evaluation.policy import Act, Observation
-from srlab.methods.bc import BehaviouralCloning
+from srlab.methods.bc import BehaviouralCloning, network_act
 from srlab.methods.ril_module import fit, load_module
 
 
-class GoalPolicy:
+class GoalPolicy(ABC):
     """A goal-conditioned policy on a module's keypoints (RIL's, LMP's): every
     ``replan_every`` steps a new plan from the present and the goal (:meth:`propose`), every
     step the action from the present and the plan (:meth:`decode`); ``goal``: the goal image
@@ -62,11 +63,14 @@ class GoalPolicy:
         self.plan: torch.Tensor | None = None
         self.steps = 0
 
+    @abstractmethod
     def propose(self, present: torch.Tensor) -> torch.Tensor:
-        raise NotImplementedError
+        """The plan from the present's (1, 2K) keypoints and ``self.goal``."""
 
+    @abstractmethod
     def decode(self, present: torch.Tensor) -> dict[str, torch.Tensor]:
-        raise NotImplementedError
+        """``velocity`` (1, 4) in [-1, 1] and ``grip_logit`` (1,) from the present's keypoints
+        and ``self.plan``."""
 
     def reset(self) -> None:
         self.plan, self.steps = None, 0
@@ -78,9 +82,8 @@ class GoalPolicy:
             self.plan = self.propose(present)
         self.steps += 1
         out = self.decode(present)
-        velocity = np.clip(out["velocity"][0].numpy(), -1, 1) * self.limits
-        grip = float(torch.sigmoid(out["grip_logit"][0]))
-        return Act(np.append(velocity, float(grip > 0.5)), stage=None, info={"grip_prob": grip})
+        return network_act(out["velocity"][0].numpy(), float(torch.sigmoid(out["grip_logit"][0])),
+                           self.limits)
 
 
 class RILPolicy(GoalPolicy):

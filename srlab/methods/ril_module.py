@@ -24,44 +24,31 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import lightning as L
 import numpy as np
 import torch
 import torch.nn.functional as F
-from torch.utils.data import Dataset
 
 from srlab.learning.datamodule import SplitDataModule
 from srlab.learning.networks import MLPHead
 from srlab.learning.train import load_checkpoint
 from srlab.methods.bc_module import (
-    DemoFrames, DemoPolicyModule, build_module, fit_on_demos, validation_demos,
+    DemoFrames, DemoPolicyModule, DemoTensors, build_module, fit_on_demos, validation_demos,
 )
 from srlab.seeding import TRAIN, generator
 
 RELAY = 5  # the sub-stream of (seed, TRAIN) that draws the relabelling offsets
 
 
-def last_frames(demo: np.ndarray) -> np.ndarray:
-    """(F,) for every frame the index of its demo's last frame (a demo's frames are
-    consecutive, in time order)."""
-    ends = np.flatnonzero(np.append(demo[1:] != demo[:-1], True))
-    return ends[np.searchsorted(ends, np.arange(len(demo)))]
-
-
-class RelayFrameSet(Dataset):
+class RelayFrameSet(DemoTensors):
     """Frames ``index`` of the demos, each with its relabelled goals: batches of ``image``,
     ``low_goal`` (o_{t+i}), ``high_goal`` (o_{t+j}), ``subgoal`` (o_{t+min(j, W_l)}), all uint8
     (B, H, W, 3), and the frame's ``velocity`` (B, 4) and ``grip`` (B,)."""
 
     def __init__(self, frames: DemoFrames, index: np.ndarray, low_window: int,
                  high_window: int | None, seed: int):
-        self.frames, self.index = frames, np.asarray(index, np.int64)
-        self.last = last_frames(frames.demo)
+        super().__init__(frames)
+        self.index = np.asarray(index, np.int64)
         self.low_window, self.high_window, self.seed = low_window, high_window, seed
-        self.images = torch.from_numpy(np.ascontiguousarray(frames.images))
-        self.velocity = torch.from_numpy(frames.velocity.astype(np.float32))
-        self.grip = torch.from_numpy(frames.grip.astype(np.float32))
-        self.epoch = 0  # set by EpochShuffle at the start of every epoch
 
     def __len__(self) -> int:
         return len(self.index)
@@ -157,11 +144,10 @@ class RILModule(DemoPolicyModule):
 
 def fit(cfg, run_dir: Path, frames: DemoFrames, logger=None) -> dict:
     """Train RIL on ``frames`` with relay relabelling (:func:`srlab.methods.bc_module.fit_on_demos`)."""
-    L.seed_everything(cfg.seed, workers=True, verbose=False)
     method = cfg.method
     data = RelayDataModule(frames, cfg.budget.batch_size, cfg.seed, method.val_fraction,
                            method.low_window, method.high_window)
-    return fit_on_demos(cfg, run_dir, data, build_module(cfg, RILModule), logger)
+    return fit_on_demos(cfg, run_dir, data, lambda: build_module(cfg, RILModule), logger)
 
 
 def load_module(run_dir: Path) -> RILModule:

@@ -91,13 +91,20 @@ def test_the_evaluation_acts_a_followed_interaction_closed_loop_on_every_steps_i
             self.stage = 0
 
         def act(self, observation):
-            def follow(o):
-                seen.append((o.step, o.wrist.copy()))
-                return np.array([0.0, 0.0, 0.02, 0.0, 0.0])
+            rise = np.array([0.0, 0.0, 0.02, 0.0, 0.0])
+            left = 6  # steps after this one: 7 in all
 
+            def follow(o):
+                nonlocal left
+                if left == 0:
+                    return None
+                left -= 1
+                seen.append((o.step, o.wrist.copy()))
+                return rise
+
+            seen.append((observation.step, observation.wrist.copy()))
             stage, self.stage = self.stage, self.stage + 1
-            return Act(np.zeros((7, 5)), stage=stage, replay=True, done=stage == 1,
-                       follow=follow)
+            return Act(rise[None], stage=stage, replay=True, done=stage == 1, follow=follow)
 
     record = run_episode(task, robot, FiresAtOnce(), demo, task.sample_placement(demo_rng(1)),
                          200)

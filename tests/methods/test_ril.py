@@ -12,10 +12,10 @@ import torch
 from srlab.config import ConfigError
 from srlab.evaluation.paper import paper_success
 from srlab.evaluation.policy import Observation
-from srlab.methods.bc_module import build_module
+from srlab.methods.bc_module import build_module, last_frames
 from srlab.methods.method import make_method
 from srlab.methods.ril import RelayImitation, RILPolicy
-from srlab.methods.ril_module import RelayFrameSet, RILModule, fit, last_frames, load_module
+from srlab.methods.ril_module import RelayFrameSet, RILModule, fit, load_module
 
 from conftest import run_srlab, sequence_frames, typed_config
 
