@@ -9,3 +9,5 @@ epochs: 1
 batch_size: 32
 eval_episodes: 2
 max_episode_steps: 150
+# 10 robot seconds of RL exploration (method=ddpgfd)
+exploration_s: 10

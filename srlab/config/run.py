@@ -44,6 +44,14 @@ class BudgetConfig:
     eval_episodes: int = 20
     # Caps every test episode's control steps below the task's own limit (null: no cap).
     max_episode_steps: Optional[int] = None
+    # Self-Replay's fit ends before budget.epochs once, on stop_patience validation epochs
+    # running, the reaching error near a bottleneck is at most this share of the task's
+    # tolerance in mm (val/near_error_mm) and in degrees (val/near_yaw_error_deg) and every
+    # stage is named right (callbacks/tolerance_stop.py). 0: every epoch (the paper).
+    stop_within_tolerance: float = 0.0
+    stop_patience: int = 3
+    # Caps an RL method's robot seconds of exploration (method.exploration_s; null: no cap).
+    exploration_s: Optional[float] = None
 
     def __post_init__(self) -> None:
         require(self.trajectories_per_stage > 0, "budget.trajectories_per_stage", "must be > 0")
@@ -52,6 +60,11 @@ class BudgetConfig:
         require(self.eval_episodes > 0, "budget.eval_episodes", "must be > 0")
         require(self.max_episode_steps is None or self.max_episode_steps > 0,
                  "budget.max_episode_steps", "must be > 0 or null")
+        require(0 <= self.stop_within_tolerance <= 1, "budget.stop_within_tolerance",
+                "must be in [0, 1]")
+        require(self.stop_patience >= 1, "budget.stop_patience", "must be >= 1")
+        require(self.exploration_s is None or self.exploration_s > 0, "budget.exploration_s",
+                "must be > 0 or null")
 
 
 @dataclass

@@ -25,6 +25,7 @@ from hydra.utils import get_class
 from lightning.pytorch.callbacks import EMAWeightAveraging, ModelCheckpoint
 
 from callbacks.keypoints import KeypointFigure
+from callbacks.tolerance_stop import StopWithinTolerance
 from srlab.config import Config
 from srlab.learning.datamodule import Augmentation, SelfReplayDataModule
 from srlab.learning.labels import velocity_limits
@@ -95,9 +96,10 @@ def save_policy(trainer: L.Trainer, run_dir: Path) -> None:
 
 
 def fit_facts(cfg: Config, trainer: L.Trainer, datamodule, seconds: float) -> dict:
-    """What results.json keeps of a finished fit: epochs, frames, time, rate, last metrics."""
-    samples = len(datamodule.train_set) * cfg.budget.epochs
-    return {"epochs": cfg.budget.epochs, "train_frames": len(datamodule.train_set),
+    """What results.json keeps of a finished fit: epochs run, frames, time, rate, last metrics."""
+    epochs = trainer.current_epoch
+    samples = len(datamodule.train_set) * epochs
+    return {"epochs": epochs, "train_frames": len(datamodule.train_set),
             "val_frames": len(datamodule.val_set), "seconds": seconds,
             "samples_per_second": samples / seconds if seconds > 0 else None,
             "final_metrics": {k: float(v) for k, v in trainer.callback_metrics.items()}}
@@ -170,6 +172,11 @@ def train(cfg: Config, run_dir: Path, num_stages: int, logger=None) -> dict:
             dirpath=(run_dir / RESUME_FILE).parent, filename="best", monitor="val/near_error_mm",
             mode="min", save_top_k=1, enable_version_counter=False)
         callbacks.append(selector)
+    stop = None
+    if cfg.budget.stop_within_tolerance:
+        stop = StopWithinTolerance(1000 * cfg.task.reached_position, cfg.task.reached_yaw_deg,
+                                   cfg.budget.stop_within_tolerance, cfg.budget.stop_patience)
+        callbacks.append(stop)
     trainer, seconds = resumable_fit(cfg, run_dir, module, datamodule, logger, callbacks)
     chosen = {"epoch": trainer.current_epoch - 1, "rule": cfg.network.select}
     if selector is not None and selector.best_model_path:
@@ -178,9 +185,12 @@ def train(cfg: Config, run_dir: Path, num_stages: int, logger=None) -> dict:
         module.load_state_dict(state["state_dict"])
         chosen.update(epoch=int(state["epoch"]), val_near_error_mm=float(selector.best_model_score))
     save_policy(trainer, run_dir)
-    log.info("trained %d epochs on %d frames (%s) in %.0f s", cfg.budget.epochs,
+    stopped = stop.stopped_epoch if stop is not None else None
+    log.info("trained %d of %d epochs%s on %d frames (%s) in %.0f s", trainer.current_epoch,
+             cfg.budget.epochs, "" if stopped is None else " (within the task's tolerance)",
              len(datamodule.train_set), trainer.strategy.root_device, seconds)
-    return {**fit_facts(cfg, trainer, datamodule, seconds), "kept": chosen}
+    return {**fit_facts(cfg, trainer, datamodule, seconds), "kept": chosen,
+            "stopped_within_tolerance": stopped}
 
 
 @contextlib.contextmanager
