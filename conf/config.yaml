@@ -5,7 +5,8 @@
 #   robot:     the robot backend (conf/robot/*.yaml)
 #   method:    what is collected, trained and run at test time: self_replay (the paper) |
 #              flowcontrol | sift (one-demonstration baselines: demo and eval only) |
-#              bc (behavioural cloning on method.demos operator demos)
+#              bc (behavioural cloning on method.demos operator demos) | ril | lmp |
+#              ddpgfd (RL from the one demo, method.exploration_s robot seconds)
 #   collector: how the robot collects its own data: random | active (Self-Replay)
 #   network:   the DSAE networks and their training: dsae (per net, the paper) | dsae_shared
 #   head:      what the reaching nets output: pose_log (default) | pose | velocity (the paper)

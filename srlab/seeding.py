@@ -21,6 +21,10 @@ BC_DEMOS = 14
 # (srlab/methods/learned_interaction.py): demo k of stage j from (seed, INTERACTION_DEMOS, j, k,
 # attempt).
 INTERACTION_DEMOS = 15
+# The DDPGfD baseline's exploration (srlab/methods/ddpgfd.py): exploration episode k's scene
+# configuration from (seed, DDPGFD, 0, k), epoch e's minibatches from (seed, DDPGFD, 1, e) and
+# its exploration noise from (seed, DDPGFD, 2, e).
+DDPGFD = 16
 
 
 def generator(*key: int) -> np.random.Generator:
@@ -40,6 +44,12 @@ def bc_demo_rng(seed: int, demo: int, attempt: int = 0) -> np.random.Generator:
 def bc_split_rng(seed: int) -> np.random.Generator:
     """Which of the BC baseline's demos are held out for validation."""
     return generator(seed, BC_DEMOS, 1)
+
+
+def ddpgfd_rng(seed: int, draw: int, index: int) -> np.random.Generator:
+    """DDPGfD's ``draw`` (0 an episode's scene, 1 an epoch's minibatches, 2 an epoch's
+    exploration noise) for episode or epoch ``index``."""
+    return generator(seed, DDPGFD, draw, index)
 
 
 def eval_rng(eval_seed: int, episode: int) -> np.random.Generator:

@@ -10,7 +10,8 @@ from srlab.config.compose import (
     check_known_keys, compose_config, group_options, register_configs, validate,
 )
 from srlab.config.method import (
-    BCConfig, FlowControlConfig, LMPConfig, MethodConfig, RILConfig, ServoConfig, SiftConfig,
+    BCConfig, DDPGfDConfig, FlowControlConfig, LMPConfig, MethodConfig, RILConfig, ServoConfig,
+    SiftConfig,
 )
 from srlab.config.network import HeadConfig, NetworkConfig, PoseHeadConfig
 from srlab.config.robot import RobotConfig
@@ -22,7 +23,7 @@ from srlab.config.task import PlacementConfig, TaskConfig
 __all__ = [
     "CONF_DIR", "HEIGHT_SOURCES", "ORACLE_PARTS", "PHASES", "REPO_ROOT", "TABLE_HALF_EXTENTS",
     "TASKS_DIR", "ActiveCollectorConfig", "BCConfig", "BudgetConfig", "CollectorConfig", "Config",
-    "ConfigError", "EvalConfig", "FlowControlConfig", "HeadConfig", "LabelConfig",
+    "ConfigError", "DDPGfDConfig", "EvalConfig", "FlowControlConfig", "HeadConfig", "LabelConfig",
     "LightingConfig", "LMPConfig", "LoggerConfig",
     "MethodConfig", "NetworkConfig", "PlacementConfig", "PoseHeadConfig", "RILConfig", "RobotConfig",
     "ServoConfig", "SiftConfig", "TaskConfig",

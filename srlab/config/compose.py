@@ -15,7 +15,9 @@ from omegaconf import DictConfig, OmegaConf
 
 from srlab.config.base import CONF_DIR, TASKS_DIR, ConfigError
 from srlab.config.collector import ActiveCollectorConfig, CollectorConfig
-from srlab.config.method import BCConfig, FlowControlConfig, LMPConfig, MethodConfig, RILConfig, SiftConfig
+from srlab.config.method import (
+    BCConfig, DDPGfDConfig, FlowControlConfig, LMPConfig, MethodConfig, RILConfig, SiftConfig,
+)
 from srlab.config.network import HeadConfig, NetworkConfig, PoseHeadConfig
 from srlab.config.robot import RobotConfig
 from srlab.config.run import BudgetConfig, Config, LoggerConfig
@@ -38,6 +40,7 @@ def register_configs() -> None:
     cs.store(group="method", name="base_bc", node=BCConfig)
     cs.store(group="method", name="base_ril", node=RILConfig)
     cs.store(group="method", name="base_lmp", node=LMPConfig)
+    cs.store(group="method", name="base_ddpgfd", node=DDPGfDConfig)
     cs.store(group="collector", name="base_collector", node=CollectorConfig)
     cs.store(group="collector", name="base_active", node=ActiveCollectorConfig)
     cs.store(group="network", name="base_network", node=NetworkConfig)

@@ -170,3 +170,63 @@ class LMPConfig(BCConfig):
                 f"must be a multiple of method.stride ({self.stride}), got {self.window}")
         require(self.latent >= 1, "method.latent", f"must be >= 1, got {self.latent}")
         require(self.beta >= 0, "method.beta", f"must be >= 0, got {self.beta}")
+
+
+@dataclass
+class DDPGfDConfig(MethodConfig):
+    """DDPG from demonstrations (srlab/methods/ddpgfd.py; Vecerik et al. 2017, Nair et al.
+    2018): the run's one demo in a demo buffer, then ``exploration_s`` robot seconds of RL in
+    simulation with a sparse success reward, each episode from an automatic reset that counts
+    as a person's. The DSAE encoders and hidden layers are the ``network`` group's."""
+
+    # Robot seconds of exploration (the paper's "around 30 minutes"), at robot.control_hz.
+    exploration_s: float = 1800.0
+    # Control steps per exploration episode; null: a test episode's (task.max_episode_steps,
+    # capped by budget.max_episode_steps).
+    episode_steps: Optional[int] = None
+    # Control steps of exploration per Lightning epoch: a checkpoint (and the replay's new
+    # transitions on disk) after each.
+    epoch_steps: int = 1000
+    # One gradient update of actor and critic every this many control steps, on this many
+    # transitions, this share of them from the demo buffer.
+    update_every: int = 5
+    batch_size: int = 32
+    demo_fraction: float = 0.25
+    gamma: float = 0.99
+    # n-step returns (Vecerik et al.'s n = 10), their TD loss weighted beside the 1-step one.
+    n_step: int = 10
+    n_step_weight: float = 1.0
+    # Soft target updates: target <- (1 - tau) target + tau online, after every update.
+    tau: float = 0.005
+    actor_lr: float = 1e-4
+    critic_lr: float = 1e-3
+    # The actor's loss: q_weight * -Q(s, pi(s)) + bc_weight * the demo's behaviour-cloning
+    # loss, kept only where Q(s, a_demo) > Q(s, pi(s)) when q_filter (Nair et al.).
+    q_weight: float = 1e-3
+    bc_weight: float = 1.0
+    q_filter: bool = True
+    # Gaussian exploration noise on the actor's [-1, 1] action (std, fractions of the limits).
+    noise_std: float = 0.2
+
+    def __post_init__(self) -> None:
+        require(self.exploration_s > 0, "method.exploration_s",
+                f"must be > 0 (robot seconds), got {self.exploration_s}")
+        require(self.episode_steps is None or self.episode_steps >= 1, "method.episode_steps",
+                f"must be >= 1 or null, got {self.episode_steps}")
+        require(self.update_every >= 1, "method.update_every",
+                f"must be >= 1, got {self.update_every}")
+        require(self.epoch_steps >= self.update_every, "method.epoch_steps",
+                f"must be >= method.update_every ({self.update_every}), got {self.epoch_steps}")
+        require(self.batch_size >= 2, "method.batch_size", f"must be >= 2, got {self.batch_size}")
+        require(0 < self.demo_fraction <= 1, "method.demo_fraction",
+                f"must be in (0, 1], got {self.demo_fraction}")
+        require(0 < self.gamma <= 1, "method.gamma", f"must be in (0, 1], got {self.gamma}")
+        require(self.n_step >= 1, "method.n_step", f"must be >= 1, got {self.n_step}")
+        require(self.n_step_weight >= 0, "method.n_step_weight",
+                f"must be >= 0, got {self.n_step_weight}")
+        require(0 < self.tau <= 1, "method.tau", f"must be in (0, 1], got {self.tau}")
+        require(self.actor_lr > 0, "method.actor_lr", f"must be > 0, got {self.actor_lr}")
+        require(self.critic_lr > 0, "method.critic_lr", f"must be > 0, got {self.critic_lr}")
+        require(self.q_weight >= 0, "method.q_weight", f"must be >= 0, got {self.q_weight}")
+        require(self.bc_weight >= 0, "method.bc_weight", f"must be >= 0, got {self.bc_weight}")
+        require(self.noise_std >= 0, "method.noise_std", f"must be >= 0, got {self.noise_std}")

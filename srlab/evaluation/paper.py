@@ -14,6 +14,10 @@ TABLE1 = {
     # Latent Motor Plans on 1 and 20 demos (method=lmp, srlab/methods/lmp.py).
     "lmp_1": dict(zip(TASKS, (3, 0, 0, 0, 0, 0, 0, 0))),
     "lmp_20": dict(zip(TASKS, (62, 48, 38, 23, 20, 33, 50, 53))),
+    # DDPG from one demonstration and about 30 minutes of supervised exploration
+    # (method=ddpgfd, srlab/methods/ddpgfd.py): the paper's own DDPGfD row (SPEC.md's joint
+    # "LMP-1 / RIL-1 / DDPGfD" row is the three rows' maximum).
+    "ddpgfd": dict(zip(TASKS, (3, 0, 0, 0, 0, 0, 0, 7))),
     "self_replay_random": {"cup": 83, "fork": 63, "stack": 58, "cut": 57, "insert": 77, "push": 63,
                "pan": 62, "hammer": 62},
     "self_replay_active": {"cup": 88, "fork": 83, "stack": 73, "cut": 73, "insert": 73, "push": 77,
