@@ -12,6 +12,7 @@ from omegaconf import MISSING
 from srlab.config.base import HEIGHT_SOURCES, require
 
 SELECTIONS = ("last", "near_error")
+YAW_PRIORS = ("none", "turn_first", "half_turn", "turn_first+half_turn")
 
 
 @dataclass
@@ -51,6 +52,15 @@ class NetworkConfig:
     # demo: the demo's bottleneck height, every object standing on the table, against the
     # robot's own height (kinematics); pi_j and r_j then judge the horizontal offset and yaw.
     height: str = "demo"
+    # Test time: where each stage's bottleneck yaw is expected in the world (the demo's, its
+    # reference object turned back to the placement's middle yaw), against the robot's own yaw
+    # (kinematics); srlab/methods/controller.py. none: the estimate as it is (the paper) |
+    # turn_first: each stage first turns to the expected yaw, until within
+    # yaw_prior_within_deg, before its yaw estimate is used | half_turn: of each yaw estimate
+    # and its half turn the one nearer the expected yaw | turn_first+half_turn: both.
+    # Pose heads only.
+    yaw_prior: str = "none"
+    yaw_prior_within_deg: float = 15.0
     # Test time: the stage network's argmax runs only over stages up to the one after the last
     # replayed interaction (a stage is completed only by replaying it; going back stays free).
     stage_gate: bool = True
@@ -107,6 +117,10 @@ class NetworkConfig:
         require(self.reached_agreement >= 0, "network.reached_agreement", "must be >= 0")
         require(self.reached_frames >= 1, "network.reached_frames", "must be >= 1")
         require(self.stage_back_steps >= 1, "network.stage_back_steps", "must be >= 1")
+        require(self.yaw_prior in YAW_PRIORS, "network.yaw_prior",
+                f"must be one of {YAW_PRIORS}, not {self.yaw_prior!r}")
+        require(0 < self.yaw_prior_within_deg < 90, "network.yaw_prior_within_deg",
+                "must be in (0, 90)")
         require(self.height in HEIGHT_SOURCES, "network.height",
                  f"must be one of {HEIGHT_SOURCES}, not {self.height!r}")
 

@@ -67,6 +67,15 @@ class ReachHead(nn.Module, ABC):
         """``out`` (of :meth:`outputs`) with the bottleneck's height above the gripper ``dz``
         ((B, S), m) put in place of the networks' view of it."""
 
+    def with_yaw_prior(self, out: dict, centre: torch.Tensor, trusted: torch.Tensor,
+                       half_turn: bool) -> dict:
+        """``out`` with the yaw prior put in: where not ``trusted`` ((B, S) bool) the yaw
+        estimate replaced by ``centre`` ((B, S), rad, gripper frame: where the bottleneck's
+        yaw is expected); where trusted, with ``half_turn``, the estimate or its half turn,
+        whichever is nearer ``centre``. Only a head that estimates the pose can."""
+        raise ValueError(f"network.yaw_prior needs a pose head (head=pose_log or "
+                         f"head=pose), not head={self.kind}")
+
 
 class VelocityHead(ReachHead):
     """The paper's heads: pi_j -> tanh velocity, r_j -> reached logit."""
@@ -166,5 +175,24 @@ class PoseHead(ReachHead):
         """The estimate's dz replaced, its action and reached test derived again."""
         pose = out["relative_pose"].clone()
         pose[..., 2] = dz
+        return self._with_pose(out, pose)
+
+    def with_yaw_prior(self, out, centre, trusted, half_turn):
+        """The yaw estimate (or, with ``half_turn``, of it and its half turn the one nearer
+        ``centre``) where ``trusted``, ``centre`` elsewhere; the action and reached test
+        derived again."""
+        pose = out["relative_pose"].clone()
+        yaw = pose[..., 3]
+        if half_turn:
+            yaw = torch.where(_wrap(yaw - centre).abs() > np.pi / 2, _wrap(yaw + np.pi), yaw)
+        pose[..., 3] = torch.where(trusted, yaw, centre)
+        return self._with_pose(out, pose)
+
+    def _with_pose(self, out, pose):
         return {**out, "relative_pose": pose, "action": self.action(pose),
                 "reached_logits": self.reached_logit(pose)}
+
+
+def _wrap(angle: torch.Tensor) -> torch.Tensor:
+    """Angles (rad) to [-pi, pi)."""
+    return torch.remainder(angle + np.pi, 2 * np.pi) - np.pi

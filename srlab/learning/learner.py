@@ -282,6 +282,16 @@ class SelfReplayModule(L.LightningModule):
         ``with_height``)."""
         return self.reach_head.with_height(out, dz.expand(out["action"].shape[:2]))
 
+    def with_yaw_prior(self, out: dict[str, torch.Tensor], centre: torch.Tensor,
+                       trusted: torch.Tensor, half_turn: bool) -> dict[str, torch.Tensor]:
+        """``out`` with the yaw prior put in (the head's ``with_yaw_prior``): ``centre`` (S,)
+        or (B, S), rad, the bottleneck's expected yaw in the gripper frame; ``trusted`` (S,)
+        or (B, S) bool, where the networks' yaw estimate is used (elsewhere ``centre``);
+        ``half_turn``: of a trusted estimate and its half turn, the one nearer ``centre``."""
+        shape = out["action"].shape[:2]
+        return self.reach_head.with_yaw_prior(out, centre.expand(shape), trusted.expand(shape),
+                                              half_turn)
+
     def implied_pose(self, output: torch.Tensor) -> torch.Tensor:
         """(..., 4) the bottleneck pose (m, rad, gripper frame) a reach output (as fitted)
         stands for: the pose head's estimate, or what the velocity head's command implies
@@ -359,8 +369,8 @@ class SelfReplayModule(L.LightningModule):
         return adam_with_schedule(self)
 
     @torch.no_grad()
-    def predict(self, images: np.ndarray | torch.Tensor,
-                dz: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    def predict(self, images: np.ndarray | torch.Tensor, dz: np.ndarray | None = None,
+                yaw_prior: tuple | None = None) -> dict[str, np.ndarray]:
         """What the controller needs at one control step, for every stage at once.
 
         images: uint8 (B, H, W, 3), or one (H, W, 3) frame, taken as a batch of one ->
@@ -370,7 +380,10 @@ class SelfReplayModule(L.LightningModule):
 
         ``dz`` (S,) or (B, S), m: each stage's bottleneck height above the gripper, known
         without the image (see :meth:`with_height`); the reaching outputs then take it in
-        place of their own estimate of it.
+        place of their own estimate of it. ``yaw_prior``: (centre, trusted, half_turn): each
+        stage's expected bottleneck yaw in the gripper frame (rad) and whether its yaw
+        estimate is used, each (S,) or (B, S), and whether a used one may be turned round
+        (see :meth:`with_yaw_prior`).
         """
         was_training = self.training
         self.eval()
@@ -379,6 +392,11 @@ class SelfReplayModule(L.LightningModule):
             if dz is not None:
                 out = self.with_height(out, torch.as_tensor(dz, dtype=torch.float32,
                                                              device=self.device))
+            if yaw_prior is not None:
+                centre, trusted, half_turn = yaw_prior
+                out = self.with_yaw_prior(
+                    out, torch.as_tensor(centre, dtype=torch.float32, device=self.device),
+                    torch.as_tensor(trusted, dtype=torch.bool, device=self.device), half_turn)
         finally:
             self.train(was_training)
         return {

@@ -7,13 +7,20 @@ object stands on the table, so each stage's bottleneck is at the height the demo
 the robot knows its own height (kinematics) as a real arm does; pi_j and r_j then judge only
 the horizontal offset and the yaw (``policy.predict(image, dz)``).
 
-The stage is re-predicted every step, so a dropped object sends the robot back a stage. With
-``stage_gate`` the argmax runs only over the stages the robot can be in: none beyond the one
-after the last interaction it replayed, since a stage is only ever completed by replaying its
-interaction (going back stays free). With ``back_steps`` > 1 the controller also remembers
-what it replayed: it stays in the stage after its last replayed interaction until the stage
-network has named an earlier stage on that many control steps running (a dropped object
-still sends it back, one misread frame does not).
+With ``yaw_centres`` (the yaw prior) the controller knows where each stage's bottleneck yaw
+is expected in the world: the demo's, as if the stage's reference object had stood at the
+placement's middle yaw (:func:`expected_yaws`); the robot knows its own yaw (kinematics). A
+test placement turns an object by at most half of ``task.placement.yaw_range_deg`` from there
+(60 degrees). Two uses, either or both:
+
+- ``turn_first``: each stage's reach first turns to the expected yaw (the yaw estimate
+  replaced by it) until the gripper has come within ``within`` of it, and only then uses the
+  networks' estimate. A stage after a grasp can begin turned by up to 120 degrees from its
+  bottleneck, further than the collector's starts ever turned (75), where the networks read
+  the scene wrongly, often the wrong way round: they then arrive turned by 180 degrees
+  (insert's keyed hole changes 10 wrist pixels turned round, fork's holder 45).
+- ``half_turn``: of each yaw estimate and its half turn the one nearer the expected yaw (a
+  reading turned round puts the bottleneck at least 120 degrees from it).
 """
 
 from __future__ import annotations
@@ -25,6 +32,20 @@ import numpy as np
 from srlab.config import HEIGHT_SOURCES
 from srlab.demonstration.demo import Demo
 from srlab.evaluation.policy import Act, Observation
+from srlab.sim.geometry import wrap_angle
+
+
+def expected_yaws(task, demo: Demo) -> np.ndarray:
+    """(S,) world yaw (rad) where each stage's bottleneck is expected: the demo's bottleneck
+    yaw less its reference object's turn in the demo's placement (the placement's yaws are
+    drawn about 0). A reference the placement does not move keeps the demo's yaw."""
+    if task.cfg.placement.yaw_range_deg / 2 >= 90:
+        raise ValueError(f"network.yaw_prior: task.placement.yaw_range_deg="
+                         f"{task.cfg.placement.yaw_range_deg:g} turns objects a quarter turn "
+                         "or more, so a half turn cannot be told from the placement")
+    turns = [float(demo.placement[s.reference][3]) if s.reference in demo.placement else 0.0
+             for s in task.stages]
+    return wrap_angle(demo.bottleneck_poses[:, 3] - np.asarray(turns))
 
 
 @dataclass
@@ -40,11 +61,12 @@ class Decision:
 class StagedReplay:
     """:meth:`act` (the :class:`srlab.evaluation.policy.Policy` step) for a controller that
     decides a stage every control step and replays that stage's interaction once it judges the
-    bottleneck reached. Subclasses give ``demo``, ``reset()``, ``decide(image, height)`` (a
+    bottleneck reached. Subclasses give ``demo``, ``reset()``, ``decide(image, height, yaw)`` (a
     :class:`Decision`), ``interaction(stage)`` and ``replayed(stage)``."""
 
     def act(self, observation: Observation) -> Act:
-        d = self.decide(observation.wrist, height=float(observation.pose[2]))
+        d = self.decide(observation.wrist, height=float(observation.pose[2]),
+                        yaw=float(observation.pose[3]))
         info = {"stage_prob": d.stage_prob, "reached_prob": d.reached_prob}
         if not d.reached:
             return Act(np.append(d.velocity, d.grip), stage=d.stage, info=info)
@@ -60,7 +82,9 @@ class SelfReplayController(StagedReplay):
     def __init__(self, policy, demo: Demo, limits: np.ndarray, reached_threshold: float = 0.5,
                  agreement_distance: float | None = None, gain_linear: float = 1.0,
                  stage_gate: bool = False, reached_frames: int = 1, height: str = "learned",
-                 back_steps: int = 1):
+                 back_steps: int = 1, yaw_centres: np.ndarray | None = None,
+                 turn_first: bool = False, within: float = np.radians(15),
+                 half_turn: bool = False):
         """``agreement_distance`` (m): if set, r_j fires only while pi_j agrees the bottleneck
         is that close (its unsaturated command is gain * distance). ``reached_frames``: the
         replay starts only once r_j has said "reached" on that many control steps running,
@@ -69,7 +93,9 @@ class SelfReplayController(StagedReplay):
         :meth:`replayed` after every replayed interaction. ``height``: "learned" (the
         paper: from the image) or "demo" (see the module; :meth:`decide` then needs the
         gripper's height). ``back_steps``: see the module (1: the stage network alone, the
-        paper)."""
+        paper). ``yaw_centres`` (S,) rad: the yaw prior (see the module; :meth:`decide` then
+        needs the gripper's yaw); None: the estimates as they are (the paper).
+        ``turn_first``, ``within`` (rad), ``half_turn``: see the module."""
         if back_steps < 1:
             raise ValueError(f"back_steps must be at least 1, got {back_steps}")
         if height not in HEIGHT_SOURCES:
@@ -84,6 +110,8 @@ class SelfReplayController(StagedReplay):
         self.demo = demo
         self.limits = np.asarray(limits, float)
         self.threshold = reached_threshold
+        self.yaw_centres = None if yaw_centres is None else np.asarray(yaw_centres, float)
+        self.turn_first, self.within, self.half_turn = turn_first, float(within), half_turn
         # Reaching keeps the grip the operator had at each bottleneck (open before a grasp,
         # closed while carrying).
         self.grips = [float(a[0][4]) for a in demo.interaction_actions]
@@ -95,6 +123,10 @@ class SelfReplayController(StagedReplay):
         self.expected = 0  # the stage after the last replayed interaction
         self.back = 0  # control steps running that the stage network named an earlier one
         self.streak = (None, 0)  # (stage, control steps running that r_stage said reached)
+        # per stage: whether its yaw estimate is used yet (turn_first: once the gripper turned
+        # to within ``within`` of the expected yaw)
+        self.trusted = np.full(len(self.grips), not self.turn_first)
+        self.centre = None  # the last step's expected yaws in the gripper frame
 
     def replayed(self, stage: int) -> None:
         """``stage``'s interaction was just replayed: the next stage becomes possible."""
@@ -102,18 +134,28 @@ class SelfReplayController(StagedReplay):
         self.expected, self.back = stage + 1, 0
         self.streak = (None, 0)
 
-    def decide(self, image: np.ndarray, height: float | None = None) -> Decision:
-        """``height``: the gripper's height (m, world frame), used with ``height="demo"``."""
-        out = self.predict(image, height)
+    def decide(self, image: np.ndarray, height: float | None = None,
+               yaw: float | None = None) -> Decision:
+        """``height``, ``yaw``: the gripper's height (m) and yaw (rad) in the world frame, used
+        with ``height="demo"`` and with ``yaw_centres``."""
+        out = self.predict(image, height, yaw)
         return self.decision(out, self.stage_of(out))
 
-    def predict(self, image: np.ndarray, height: float | None = None) -> dict:
-        """The networks' output for ``image``, the bottleneck heights put in if so configured."""
-        if self.height == "learned":
-            return self.policy.predict(image)
-        if height is None:
-            raise ValueError("height='demo' needs the gripper's height at every step")
-        return self.policy.predict(image, dz=self.demo.bottleneck_poses[:, 2] - height)
+    def predict(self, image: np.ndarray, height: float | None = None,
+                yaw: float | None = None) -> dict:
+        """The networks' output for ``image``, the bottleneck heights and the half-turn prior
+        put in if so configured."""
+        known = {}
+        if self.height == "demo":
+            if height is None:
+                raise ValueError("height='demo' needs the gripper's height at every step")
+            known["dz"] = self.demo.bottleneck_poses[:, 2] - height
+        if self.yaw_centres is not None:
+            if yaw is None:
+                raise ValueError("the yaw prior needs the gripper's yaw at every step")
+            self.centre = wrap_angle(self.yaw_centres - yaw)
+            known["yaw_prior"] = (self.centre, self.trusted.copy(), self.half_turn)
+        return self.policy.predict(image, **known)
 
     def stage_of(self, out: dict) -> int:
         """The stage the networks' output ``out`` (of ``policy.predict``) says, gated and
@@ -130,7 +172,10 @@ class SelfReplayController(StagedReplay):
         return j
 
     def decision(self, out: dict, j: int) -> Decision:
-        """What stage ``j``'s reaching and reached networks say in ``out``."""
+        """What stage ``j``'s reaching and reached networks say in ``out``; call once per
+        control step, after :meth:`predict`."""
+        if self.centre is not None and abs(self.centre[j]) <= self.within:
+            self.trusted[j] = True  # (from the next step on)
         reached_prob = float(out["reached_prob"][0, j])
         velocity = np.clip(out["action"][0, j], -1, 1) * self.limits
         reached = reached_prob > self.threshold

@@ -42,10 +42,11 @@ class OracleParts(StagedReplay):
     def interaction(self, stage: int) -> np.ndarray:
         return self.learned.interaction(stage)
 
-    def decide(self, image: np.ndarray, height: float | None = None) -> Decision:
+    def decide(self, image: np.ndarray, height: float | None = None,
+               yaw: float | None = None) -> Decision:
         learned = None
         if self.parts != set(ORACLE_PARTS):
-            out = self.learned.predict(image, height)
+            out = self.learned.predict(image, height, yaw)
             j = true_stage(self.task, self.robot) if "stage" in self.parts else \
                 self.learned.stage_of(out)
             learned = self.learned.decision(out, j)

@@ -15,7 +15,7 @@ from tqdm.contrib.logging import logging_redirect_tqdm
 from srlab.data.dataset import TrajectoryStore
 from srlab.learning.labels import velocity_limits
 from srlab.learning.train import load_policy, train
-from srlab.methods.controller import SelfReplayController
+from srlab.methods.controller import SelfReplayController, expected_yaws
 from srlab.methods.learned_interaction import learned_interaction
 from srlab.methods.method import Method
 from srlab.methods.oracle_parts import OracleParts
@@ -41,14 +41,17 @@ def trained_scalings(cfg, networks) -> tuple[np.ndarray, float]:
             float(cfg.labels.gain_linear))
 
 
-def make_controller(cfg, networks, demo) -> SelfReplayController:
-    """The test-time controller of trained ``networks`` (a loaded policy module)."""
+def make_controller(cfg, networks, demo, yaw_centres=None) -> SelfReplayController:
+    """The test-time controller of trained ``networks`` (a loaded policy module);
+    ``yaw_centres``: the yaw prior's (:func:`expected_yaws`), None: no prior."""
     agreement = cfg.network.reached_agreement * cfg.task.reached_position
     limits, gain_linear = trained_scalings(cfg, networks)
+    prior = cfg.network.yaw_prior.split("+")
     return SelfReplayController(
         networks, demo, limits, reached_threshold(cfg), agreement or None, gain_linear,
         cfg.network.stage_gate, cfg.network.reached_frames, cfg.network.height,
-        cfg.network.stage_back_steps)
+        cfg.network.stage_back_steps, yaw_centres,
+        "turn_first" in prior, np.radians(cfg.network.yaw_prior_within_deg), "half_turn" in prior)
 
 
 class SelfReplay(Method):
@@ -79,7 +82,8 @@ class SelfReplay(Method):
         return {"training": train(cfg, run_dir, task.num_stages, logger)}
 
     def policy(self, cfg, task, robot, run_dir: Path, demo):
-        controller = make_controller(cfg, load_policy(cfg, run_dir), demo)
+        centres = expected_yaws(task, demo) if cfg.network.yaw_prior != "none" else None
+        controller = make_controller(cfg, load_policy(cfg, run_dir), demo, centres)
         if cfg.eval.oracle:
             limits = velocity_limits(cfg.robot.max_linear_speed, cfg.robot.max_yaw_rate)
             controller = OracleParts(controller, cfg.eval.oracle, task, robot, cfg.labels, limits)

@@ -113,7 +113,8 @@ class ServoReplay(StagedReplay):
         self.steps = 0  # control steps spent on this stage
         self.estimator.reset()
 
-    def decide(self, image: np.ndarray, height: float | None = None) -> Decision:
+    def decide(self, image: np.ndarray, height: float | None = None,
+               yaw: float | None = None) -> Decision:
         j = self.stage
         self.steps += 1
         offset = self.estimator.offset(j, image, height)
