@@ -36,7 +36,7 @@ class TrueBottleneckController(StagedReplay):
     def interaction(self, stage: int) -> np.ndarray:
         return self.demo.interaction_actions[stage]
 
-    def decide(self, image, height=None) -> Decision:
+    def decide(self, image, height=None, yaw=None) -> Decision:
         robot, last = self.robot, self.demo.num_stages - 1
         done = self.task.progress(robot) if self.follow_scene else self.replays
         j = min(done, last)

@@ -163,6 +163,9 @@ class Config:
     def __post_init__(self) -> None:
         require(self.phase in PHASES, "phase", f"unknown phase '{self.phase}'; one of {', '.join(PHASES)}")
         require(self.seed >= 0, "seed", "must be >= 0")
+        if hasattr(self.network, "yaw_prior") and hasattr(self.head, "name"):
+            require("half_turn" not in self.network.yaw_prior or self.head.name != "velocity",
+                    "network.yaw_prior", "half_turn needs a pose head (head=pose_log or pose)")
         if self.data_from is not None:
             # (absolute, so that the run's record names it the same from any directory)
             self.data_from = str(Path(self.data_from).expanduser().resolve())

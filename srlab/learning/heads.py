@@ -67,14 +67,13 @@ class ReachHead(nn.Module, ABC):
         """``out`` (of :meth:`outputs`) with the bottleneck's height above the gripper ``dz``
         ((B, S), m) put in place of the networks' view of it."""
 
+    @abstractmethod
     def with_yaw_prior(self, out: dict, centre: torch.Tensor, trusted: torch.Tensor,
                        half_turn: bool) -> dict:
         """``out`` with the yaw prior put in: where not ``trusted`` ((B, S) bool) the yaw
         estimate replaced by ``centre`` ((B, S), rad, gripper frame: where the bottleneck's
         yaw is expected); where trusted, with ``half_turn``, the estimate or its half turn,
-        whichever is nearer ``centre``. Only a head that estimates the pose can."""
-        raise ValueError(f"network.yaw_prior needs a pose head (head=pose_log or "
-                         f"head=pose), not head={self.kind}")
+        whichever is nearer ``centre``."""
 
 
 class VelocityHead(ReachHead):
@@ -108,6 +107,18 @@ class VelocityHead(ReachHead):
         outside = dz.abs() >= self.tolerance[0]
         reached = out["reached_logits"].masked_fill(outside, -torch.inf)
         return {**out, "action": velocity / self.limits, "reached_logits": reached}
+
+    def with_yaw_prior(self, out, centre, trusted, half_turn):
+        """Where not ``trusted``, the yaw command is the proportional law on ``centre`` and
+        r_j may not fire; a velocity says no yaw to turn round (``half_turn`` is refused)."""
+        if half_turn:
+            raise ValueError("network.yaw_prior=half_turn needs a pose head (head=pose_log or "
+                             "head=pose): a velocity head estimates no yaw")
+        action = out["action"].clone()
+        towards = (self.gains[1] * centre).clamp(-self.limits[3], self.limits[3]) / self.limits[3]
+        action[..., 3] = torch.where(trusted, action[..., 3], towards)
+        reached = out["reached_logits"].masked_fill(~trusted, -torch.inf)
+        return {**out, "action": action, "reached_logits": reached}
 
 
 class PoseHead(ReachHead):

@@ -305,7 +305,8 @@ def test_stage_memory_goes_back_only_after_enough_steps_naming_an_earlier_stage(
 
 # -- the controller as a run's config builds it (srlab.methods.self_replay.make_controller) ---------------------
 # The paper's controller, one frame, the image alone: what these tests vary one key of.
-PAPER_CONTROLLER = ("head=velocity", "network.height=learned", "network.reached_frames=1")
+PAPER_CONTROLLER = ("head=velocity", "network.height=learned", "network.reached_frames=1",
+                    "network.yaw_prior=none")
 
 
 def _controller(policy, *overrides):

@@ -51,10 +51,21 @@ def _yaws(out):
     return np.degrees(out["relative_pose"][0, :, 3].numpy())
 
 
-def test_a_velocity_head_refuses_the_yaw_prior():
+def test_a_velocity_head_turns_to_the_expected_yaw_first_but_cannot_turn_an_estimate_round():
     head = VelocityHead(LIMITS, GAINS, TOLERANCE)
-    with pytest.raises(ValueError, match="network.yaw_prior needs a pose head"):
-        head.with_yaw_prior({}, torch.zeros(1, 2), torch.ones(1, 2, dtype=torch.bool), True)
+    out = {"action": torch.full((1, 2, 4), 0.5), "reached_logits": torch.ones(1, 2)}
+    centre = torch.tensor(np.radians([[10.0, 10.0]]), dtype=torch.float32)
+    first = head.with_yaw_prior(out, centre, torch.tensor([[False, True]]), half_turn=False)
+    # stage 0: yaw at the labels' gain towards 10 degrees (4 x 0.17 rad/s of 1), never fired
+    assert math.isclose(float(first["action"][0, 0, 3]), 4.0 * math.radians(10), rel_tol=1e-5)
+    assert first["reached_logits"][0, 0] == -math.inf and first["reached_logits"][0, 1] == 1.0
+    assert torch.equal(first["action"][0, 1], out["action"][0, 1])
+    assert torch.equal(first["action"][0, 0, :3], out["action"][0, 0, :3])
+    with pytest.raises(ValueError, match="half_turn needs a pose head"):
+        head.with_yaw_prior(out, centre, torch.ones(1, 2, dtype=torch.bool), half_turn=True)
+    with pytest.raises(Exception, match="network.yaw_prior"):
+        typed_config("head=velocity", "network.yaw_prior=half_turn")
+    assert typed_config("head=velocity").network.yaw_prior == "turn_first"
 
 
 def _task(yaw_range_deg=120.0):
@@ -129,6 +140,7 @@ def test_the_yaw_prior_from_the_config_reaches_the_controller():
                            _Recorder(), _Demo(), np.radians([90.0, 20.0]))
     assert both.turn_first and both.half_turn
     plain = make_controller(typed_config("task=cup"), _Recorder(), _Demo())
-    assert plain.yaw_centres is None
+    assert plain.yaw_centres is None  # (the method passes the centres: SelfReplay.policy)
+    assert typed_config("task=cup").network.yaw_prior == "turn_first"  # the default
     with pytest.raises(Exception, match="network.yaw_prior"):
         typed_config("network.yaw_prior=sideways")
