@@ -10,7 +10,7 @@ trajectories_per_stage: 150
 epochs: 48
 # ...or fewer: the fit ends once, on 3 validation epochs running, the reaching error near a
 # bottleneck is at most 0.4 of the task's tolerance in mm and in degrees and every stage is
-# named right (callbacks/tolerance_stop.py): cup's 6 mm and 30 degrees after about 9 epochs;
+# named right (callbacks/tolerance_stop.py): cup's 6 mm and 30 degrees after 5 to 9 epochs;
 # insert, fork and cut (2 mm, 3 degrees and tighter) never get there and train all 48
 # (docs/results/2026-12-17_a-stop-within-tolerance-and-a-yaw-prior.md).
 stop_within_tolerance: 0.4
