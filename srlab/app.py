@@ -38,7 +38,7 @@ from srlab.learning.train import POLICY_FILE, load_policy, make_logger
 from srlab.methods.method import Method, make_method
 from srlab.run_dir import (
     DATA_FACTS, DEMO_FILE, check_fits_run, check_inputs, config_dict, data_source, flat,
-    is_test_time, load_demo, recorded_config,
+    TEST_TIME_BEFORE, is_test_time, load_demo, recorded_config,
 )
 from srlab.seeding import demo_rng, seed_everything
 from srlab.sim.build import make_robot, make_task
@@ -133,7 +133,8 @@ def eval_settings(cfg: Config, record: dict) -> dict:
                      "disturbance": e.disturbance}
     old = recorded_config(record)
     # (a key the run's record lacks was added since: the run had its default)
-    defaults = {f"network.{f.name}": f.default for f in dataclasses.fields(NetworkConfig)}
+    defaults = {**{f"network.{f.name}": f.default for f in dataclasses.fields(NetworkConfig)},
+                **TEST_TIME_BEFORE}
     controller = {key: value for key, value in flat(config_dict(cfg)).items()
                   if key.startswith("network.") and is_test_time(key)
                   and old.get(key, defaults.get(key)) != value}

@@ -23,7 +23,10 @@ DEMO_FILE = "demo.npz"
 TEST_TIME_KEYS = ("phase", "logger", "eval", "budget.eval_episodes", "budget.max_episode_steps",
                   "network.reached_threshold", "network.reached_agreement", "network.stage_gate",
                   "network.stage_back_steps", "network.reached_frames", "network.height",
-                  "head.reached_threshold")
+                  "network.yaw_prior", "network.yaw_prior_within_deg", "head.reached_threshold")
+# Test-time keys added after runs were made whose default is not what those runs did: the
+# value that does what they did (a run recorded without the key had it).
+TEST_TIME_BEFORE = {"network.yaw_prior": "none"}
 
 
 # Config keys that shape the collected data: a run may train on another run's data

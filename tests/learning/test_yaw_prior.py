@@ -10,6 +10,7 @@ import pytest
 import torch
 
 from conftest import typed_config
+from srlab.app import config_dict, eval_settings
 from srlab.learning.heads import PoseHead, VelocityHead
 from srlab.methods.controller import SelfReplayController, expected_yaws
 from srlab.methods.self_replay import make_controller
@@ -144,3 +145,15 @@ def test_the_yaw_prior_from_the_config_reaches_the_controller():
     assert typed_config("task=cup").network.yaw_prior == "turn_first"  # the default
     with pytest.raises(Exception, match="network.yaw_prior"):
         typed_config("network.yaw_prior=sideways")
+
+
+def test_an_evaluation_records_the_prior_against_what_the_run_itself_did():
+    cfg = typed_config("task=cup")  # the default: turn_first
+    made_with_none = {"config": config_dict(typed_config("task=cup", "network.yaw_prior=none"))}
+    assert eval_settings(cfg, made_with_none)["controller"] == {"network.yaw_prior": "turn_first"}
+    made_with_it = {"config": config_dict(cfg)}
+    assert eval_settings(cfg, made_with_it)["controller"] == {}
+    # A run made before the key existed had no prior: evaluated now, its record says so.
+    before = {"config": config_dict(cfg)}
+    del before["config"]["network"]["yaw_prior"]
+    assert eval_settings(cfg, before)["controller"] == {"network.yaw_prior": "turn_first"}
