@@ -21,11 +21,13 @@ ONE_JOB = {
     "servo_table": ("task=cup", "method=sift", "seed=0"),
     "bc_table": ("task=cup", "method=ril", "method.demos=1", "seed=0"),
     "ril_stack_stages": ("task.stages=1", "method.demos=1", "seed=0"),
+    "ddpgfd_table": ("task=cup", "seed=0"),
 }
 # What each experiment itself sets, beyond the defaults (checked in its smoke job's record).
 SETS = {"self_replay_table": {}, "stack_stages": {"task.name": "stack"},
         "oracle_check": {"phase": "oracle", "method": "oracle"}, "perturbations": {},
-        "servo_table": {}, "bc_table": {}, "ril_stack_stages": {"task.name": "stack"}}
+        "servo_table": {}, "bc_table": {}, "ril_stack_stages": {"task.name": "stack"},
+        "ddpgfd_table": {"method": "ddpgfd"}}
 
 
 def _sweep(name: str) -> dict[str, list[str]]:
