@@ -284,13 +284,10 @@ class SelfReplayModule(L.LightningModule):
 
     def with_yaw_prior(self, out: dict[str, torch.Tensor], centre: torch.Tensor,
                        trusted: torch.Tensor, half_turn: bool) -> dict[str, torch.Tensor]:
-        """``out`` with the yaw prior put in (the head's ``with_yaw_prior``): ``centre`` (S,)
-        or (B, S), rad, the bottleneck's expected yaw in the gripper frame; ``trusted`` (S,)
-        or (B, S) bool, where the networks' yaw estimate is used (elsewhere ``centre``);
-        ``half_turn``: of a trusted estimate and its half turn, the one nearer ``centre``."""
-        shape = out["action"].shape[:2]
-        return self.reach_head.with_yaw_prior(out, centre.expand(shape), trusted.expand(shape),
-                                              half_turn)
+        """``out`` with the yaw prior put in (the head's ``with_yaw_prior``); ``centre`` (rad)
+        and ``trusted`` (bool) are (S,) or (B, S)."""
+        s = out["action"].shape[:2]
+        return self.reach_head.with_yaw_prior(out, centre.expand(s), trusted.expand(s), half_turn)
 
     def implied_pose(self, output: torch.Tensor) -> torch.Tensor:
         """(..., 4) the bottleneck pose (m, rad, gripper frame) a reach output (as fitted)
@@ -380,10 +377,8 @@ class SelfReplayModule(L.LightningModule):
 
         ``dz`` (S,) or (B, S), m: each stage's bottleneck height above the gripper, known
         without the image (see :meth:`with_height`); the reaching outputs then take it in
-        place of their own estimate of it. ``yaw_prior``: (centre, trusted, half_turn): each
-        stage's expected bottleneck yaw in the gripper frame (rad) and whether its yaw
-        estimate is used, each (S,) or (B, S), and whether a used one may be turned round
-        (see :meth:`with_yaw_prior`).
+        place of their own estimate of it. ``yaw_prior``: (centre, trusted, half_turn) for
+        :meth:`with_yaw_prior`.
         """
         was_training = self.training
         self.eval()
@@ -394,9 +389,8 @@ class SelfReplayModule(L.LightningModule):
                                                              device=self.device))
             if yaw_prior is not None:
                 centre, trusted, half_turn = yaw_prior
-                out = self.with_yaw_prior(
-                    out, torch.as_tensor(centre, dtype=torch.float32, device=self.device),
-                    torch.as_tensor(trusted, dtype=torch.bool, device=self.device), half_turn)
+                out = self.with_yaw_prior(out, torch.as_tensor(centre, device=self.device).float(),
+                                          torch.as_tensor(trusted, device=self.device), half_turn)
         finally:
             self.train(was_training)
         return {

@@ -111,7 +111,7 @@ from srlab.learning.labels import velocity_limits
 from srlab.learning.train import RESUME_FILE, resumable_fit, save_policy
 from srlab.methods.bc import labelled_frames, network_act
 from srlab.methods.ddpgfd_module import (
-    PLACEMENT, DDPGfDModule, Replay, Transitions, build_module, load_module,
+    PLACEMENT, DDPGfDModule, Replay, Transitions, load_module,
 )
 from srlab.methods.method import Method
 from srlab.seeding import ddpgfd_rng
@@ -277,6 +277,22 @@ def episode_steps(cfg) -> int:
     if cfg.method.episode_steps is not None:
         return cfg.method.episode_steps
     return min(cfg.task.max_episode_steps, cfg.budget.max_episode_steps or 10**9)
+
+
+def build_module(cfg) -> DDPGfDModule:
+    """The networks from a run's config: the task's keypoints, the ``network`` group's
+    encoder, hidden layers, reconstruction weight and weight decay, the robot's image size
+    and limits, and the method's DDPGfD settings."""
+    net, m = cfg.network, cfg.method
+    limits = velocity_limits(cfg.robot.max_linear_speed, cfg.robot.max_yaw_rate)
+    return DDPGfDModule(
+        keypoints=cfg.task.keypoints, hidden=tuple(net.hidden), image_size=cfg.robot.image_size,
+        encoder=dict(net.encoder), recon_weight=net.recon_weight, weight_decay=net.weight_decay,
+        limits=tuple(float(v) for v in limits), actor_lr=m.actor_lr, critic_lr=m.critic_lr,
+        gamma=m.gamma, n_step=m.n_step, n_step_weight=m.n_step_weight, tau=m.tau,
+        q_weight=m.q_weight, bc_weight=m.bc_weight, q_filter=m.q_filter,
+        batch_size=m.batch_size, demo_fraction=m.demo_fraction, update_every=m.update_every,
+        noise_std=m.noise_std, seed=cfg.seed)
 
 
 def exploration_s(cfg) -> float:

@@ -31,7 +31,6 @@ from hydra.utils import instantiate
 from torch import nn
 
 from srlab.data.npzio import read_npz, write_npz
-from srlab.learning.labels import velocity_limits
 from srlab.learning.learner import DEFAULT_ENCODER
 from srlab.learning.networks import MLPHead, frames_to_input
 from srlab.learning.train import load_checkpoint
@@ -387,22 +386,6 @@ class DDPGfDModule(L.LightningModule):
                                  weight_decay=h.weight_decay),
                 torch.optim.Adam(self.critic.parameters(), lr=h.critic_lr,
                                  weight_decay=h.weight_decay)]
-
-
-def build_module(cfg) -> DDPGfDModule:
-    """The networks from a run's config: the task's keypoints, the ``network`` group's
-    encoder, hidden layers, reconstruction weight and weight decay, the robot's image size
-    and limits, and the method's DDPGfD settings."""
-    net, m = cfg.network, cfg.method
-    limits = velocity_limits(cfg.robot.max_linear_speed, cfg.robot.max_yaw_rate)
-    return DDPGfDModule(
-        keypoints=cfg.task.keypoints, hidden=tuple(net.hidden), image_size=cfg.robot.image_size,
-        encoder=dict(net.encoder), recon_weight=net.recon_weight, weight_decay=net.weight_decay,
-        limits=tuple(float(v) for v in limits), actor_lr=m.actor_lr, critic_lr=m.critic_lr,
-        gamma=m.gamma, n_step=m.n_step, n_step_weight=m.n_step_weight, tau=m.tau,
-        q_weight=m.q_weight, bc_weight=m.bc_weight, q_filter=m.q_filter,
-        batch_size=m.batch_size, demo_fraction=m.demo_fraction, update_every=m.update_every,
-        noise_std=m.noise_std, seed=cfg.seed)
 
 
 def load_module(run_dir: Path) -> DDPGfDModule:
