@@ -31,11 +31,10 @@ from torch import nn
 
 from srlab.learning.heads import ReachHead
 from srlab.learning.optim import adam, adam_with_schedule
-from srlab.learning.networks import DSAE, MLPHead, frames_to_input
+from srlab.learning.networks import DSAE, MLPHead, build_encoder, frames_to_input
 
 SHARED = "shared"
 NEAR_SLOPE_M = 0.004  # (m) frames this close to the bottleneck measure the estimate's slope
-DEFAULT_ENCODER = {"_target_": "srlab.learning.networks.DSAE"}
 HEAD_CLASSES = {"velocity": "srlab.learning.heads.VelocityHead",
                 "pose": "srlab.learning.heads.PoseHead"}
 
@@ -128,10 +127,9 @@ class SelfReplayModule(L.LightningModule):
                 out_dims[reached_net(j)] = 1
         self.nets = tuple(out_dims)
         encoder_names = (SHARED,) if shared_encoder else self.nets
-        node = encoder or DEFAULT_ENCODER
         self.encoders = nn.ModuleDict({
-            name: instantiate(node, keypoints=keypoints, _convert_="all",
-                              image_size=image_size // (stage_downsample if name == "stage" else 1))
+            name: build_encoder(encoder, keypoints,
+                                image_size // (stage_downsample if name == "stage" else 1))
             for name in encoder_names})
         self.heads = nn.ModuleDict(
             {name: MLPHead(2 * keypoints, dim, hidden) for name, dim in out_dims.items()})

@@ -17,8 +17,11 @@ from typing import Sequence
 
 import torch
 import torch.nn.functional as F
+from hydra.utils import instantiate
 from torch import nn
 
+# An encoder node (``network.encoder``) that names no other class.
+DEFAULT_ENCODER = {"_target_": "srlab.learning.networks.DSAE"}
 # ITU-R BT.601 luma weights, the usual grey conversion.
 _LUMA = (0.299, 0.587, 0.114)
 
@@ -152,3 +155,10 @@ class DSAE(nn.Module):
         """images: float (B, 3, H, W) in [0, 1] -> grey (B, 1, r, r), area-downsampled."""
         grey = (images * self.luma).sum(dim=1, keepdim=True)
         return F.interpolate(grey, size=(self.recon_size, self.recon_size), mode="area")
+
+
+def build_encoder(node: dict | None, keypoints: int, image_size: int) -> nn.Module:
+    """The encoder a ``network.encoder`` node names (None: :data:`DEFAULT_ENCODER`), with
+    the task's keypoints and the image size it sees."""
+    return instantiate(node or DEFAULT_ENCODER, keypoints=keypoints, image_size=image_size,
+                       _convert_="all")

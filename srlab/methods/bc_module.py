@@ -23,14 +23,12 @@ import lightning as L
 import numpy as np
 import torch
 import torch.nn.functional as F
-from hydra.utils import instantiate
 from torch.utils.data import Dataset
 
 from srlab.learning.datamodule import SplitDataModule
 from srlab.learning.labels import velocity_limits
-from srlab.learning.learner import DEFAULT_ENCODER
 from srlab.learning.optim import adam_with_schedule
-from srlab.learning.networks import MLPHead, frames_to_input
+from srlab.learning.networks import MLPHead, build_encoder, frames_to_input
 from srlab.learning.train import fit_facts, load_checkpoint, resumable_fit, save_policy
 from srlab.seeding import bc_split_rng
 
@@ -125,8 +123,7 @@ class DemoPolicyModule(L.LightningModule, ABC):
                  limits: tuple = (0.1, 0.1, 0.1, 0.8)):
         super().__init__()
         self.save_hyperparameters()
-        self.encoder = instantiate(encoder or DEFAULT_ENCODER, keypoints=keypoints,
-                                   image_size=image_size, _convert_="all")
+        self.encoder = build_encoder(encoder, keypoints, image_size)
 
     def images_to_input(self, images: np.ndarray | torch.Tensor) -> torch.Tensor:
         """uint8 (B, H, W, 3) or (H, W, 3) -> float (B, 3, H, W) in [0, 1], module's device."""

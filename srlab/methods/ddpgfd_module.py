@@ -27,12 +27,10 @@ import lightning as L
 import numpy as np
 import torch
 import torch.nn.functional as F
-from hydra.utils import instantiate
 from torch import nn
 
 from srlab.data.npzio import read_npz, write_npz
-from srlab.learning.learner import DEFAULT_ENCODER
-from srlab.learning.networks import MLPHead, frames_to_input
+from srlab.learning.networks import MLPHead, build_encoder, frames_to_input
 from srlab.learning.train import load_checkpoint
 from srlab.seeding import ddpgfd_rng
 
@@ -212,8 +210,7 @@ class Actor(nn.Module):
 
     def __init__(self, encoder: dict, keypoints: int, image_size: int, hidden: tuple):
         super().__init__()
-        self.encoder = instantiate(encoder, keypoints=keypoints, image_size=image_size,
-                                   _convert_="all")
+        self.encoder = build_encoder(encoder, keypoints, image_size)
         self.head = MLPHead(2 * keypoints, ACTION_DIM, hidden)
 
     def forward(self, images: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -227,8 +224,7 @@ class Critic(nn.Module):
 
     def __init__(self, encoder: dict, keypoints: int, image_size: int, hidden: tuple):
         super().__init__()
-        self.encoder = instantiate(encoder, keypoints=keypoints, image_size=image_size,
-                                   _convert_="all")
+        self.encoder = build_encoder(encoder, keypoints, image_size)
         self.head = MLPHead(2 * keypoints + ACTION_DIM, 1, hidden)
 
     def features(self, images: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -271,7 +267,7 @@ class DDPGfDModule(L.LightningModule):
         super().__init__()
         self.save_hyperparameters()
         self.automatic_optimization = False
-        nets = (encoder or DEFAULT_ENCODER, keypoints, image_size, tuple(hidden))
+        nets = (encoder, keypoints, image_size, tuple(hidden))
         self.actor, self.critic = Actor(*nets), Critic(*nets)
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
