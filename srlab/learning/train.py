@@ -118,9 +118,9 @@ def load_checkpoint(module_class, run_dir: Path):
     return module.eval()
 
 
-def resumable_fit(cfg: Config, run_dir: Path, module: L.LightningModule, datamodule,
+def resumable_fit(epochs: int, run_dir: Path, module: L.LightningModule, datamodule,
                   logger=None, callbacks=(), **trainer_kwargs) -> tuple[L.Trainer, float]:
-    """``budget.epochs`` of ``module`` on ``datamodule`` by a Lightning Trainer that keeps
+    """``epochs`` of ``module`` on ``datamodule`` by a Lightning Trainer that keeps
     ``run_dir/checkpoints/last.ckpt`` after every epoch and resumes from it when it exists;
     a Ctrl-C anywhere raises KeyboardInterrupt. Returns the trainer and the fit's seconds."""
     resume = run_dir / RESUME_FILE
@@ -128,7 +128,7 @@ def resumable_fit(cfg: Config, run_dir: Path, module: L.LightningModule, datamod
     checkpoint = ModelCheckpoint(dirpath=resume.parent, filename=resume.stem, save_top_k=1,
                                  enable_version_counter=False, every_n_epochs=1)
     trainer = L.Trainer(
-        max_epochs=cfg.budget.epochs, logger=logger if logger is not None else False,
+        max_epochs=epochs, logger=logger if logger is not None else False,
         callbacks=[checkpoint, *callbacks],
         deterministic=True, accelerator="auto", devices=1, default_root_dir=str(run_dir),
         log_every_n_steps=10, enable_model_summary=False, num_sanity_val_steps=0,
@@ -177,7 +177,8 @@ def train(cfg: Config, run_dir: Path, num_stages: int, logger=None) -> dict:
         stop = StopWithinTolerance(1000 * cfg.task.reached_position, cfg.task.reached_yaw_deg,
                                    cfg.budget.stop_within_tolerance, cfg.budget.stop_patience)
         callbacks.append(stop)
-    trainer, seconds = resumable_fit(cfg, run_dir, module, datamodule, logger, callbacks)
+    trainer, seconds = resumable_fit(cfg.budget.epochs, run_dir, module, datamodule, logger,
+                                     callbacks)
     chosen = {"epoch": trainer.current_epoch - 1, "rule": cfg.network.select}
     if selector is not None and selector.best_model_path:
         # (no validation frames near a bottleneck, no such epoch: the last is kept)

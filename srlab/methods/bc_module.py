@@ -225,7 +225,7 @@ def fit_on_demos(cfg, run_dir: Path, data, build: Callable[[], DemoPolicyModule]
     L.seed_everything(cfg.seed if seed is None else seed, workers=True, verbose=False)
     module = build()
     # (no demo held out, as with BC-1: nothing to validate on)
-    trainer, seconds = resumable_fit(cfg, run_dir, module, data, logger,
+    trainer, seconds = resumable_fit(cfg.budget.epochs, run_dir, module, data, logger,
                                      limit_val_batches=1.0 if len(data.val_set) else 0)
     save_policy(trainer, run_dir)
     log.info("trained %d epochs on %d frames of %d demos (%s) in %.0f s", cfg.budget.epochs,

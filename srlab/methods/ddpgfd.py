@@ -93,7 +93,6 @@ Where it leaves choices open, what is done here, following Vecerik et al. and Na
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import math
 from pathlib import Path
@@ -138,6 +137,12 @@ def demo_transitions(images: np.ndarray, actions: np.ndarray, limits: np.ndarray
         "episode": np.zeros(steps, np.int64)})
 
 
+def actor_act(action: np.ndarray, limits: np.ndarray) -> Act:
+    """The actor's action (5,) in [-1, 1] as one control step: the velocity scaled by
+    ``limits``, the grip's [-1, 1] as a [0, 1] number (closed where the actor's is > 0)."""
+    return network_act(action[:4], (float(action[4]) + 1) / 2, limits)
+
+
 class Explorer:
     """The exploration in simulation (see the module): ``total_steps`` control steps in
     episodes of at most ``episode_steps``, each begun by a reset of ``robot`` to a scene
@@ -176,7 +181,7 @@ class Explorer:
         action = np.asarray(act(self.replay.exploration.last_frame()), np.float32)
         self.steps += 1
         try:
-            self.robot.step(np.append(action[:4] * self.limits, 1.0 if action[4] > 0 else 0.0))
+            self.robot.step(actor_act(action, self.limits).actions[0])
         except PhysicsError as err:
             # (the state is not to be trusted: the step is not stored, the episode ends)
             return self._end(False, 0, f"physics: {err}")
@@ -321,9 +326,8 @@ def fit(cfg, task, run_dir: Path, logger=None, callbacks=()) -> dict:
         if not (run_dir / RESUME_FILE).exists():
             explorer.clear()
         module.explorer = explorer
-        # resumable_fit runs budget.epochs; DDPGfD's epochs are its exploration's.
-        fit_cfg = dataclasses.replace(cfg, budget=dataclasses.replace(cfg.budget, epochs=epochs))
-        trainer, seconds = resumable_fit(fit_cfg, run_dir, module,
+        # (DDPGfD's epochs are its exploration's, not budget.epochs)
+        trainer, seconds = resumable_fit(epochs, run_dir, module,
                                          ExplorationData(explorer, m.epoch_steps), logger,
                                          callbacks)
         module.explorer = None  # (policy.ckpt: the networks alone)
@@ -356,9 +360,7 @@ class DDPGfDPolicy:
         """Nothing to forget: the actor decides from the frame alone."""
 
     def act(self, observation: Observation) -> Act:
-        action = self.module.act(observation.wrist)[0]
-        # (the grip's [-1, 1] as a [0, 1] number: closed above 0.5, where the actor's is > 0)
-        return network_act(action[:4], (float(action[4]) + 1) / 2, self.limits)
+        return actor_act(self.module.act(observation.wrist)[0], self.limits)
 
 
 class DDPGfD(Method):

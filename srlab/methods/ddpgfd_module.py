@@ -166,8 +166,8 @@ class Transitions:
         """Steps ``index`` (B,) with their 1-step and ``n``-step targets' parts (a batch as
         the module's docstring says, without ``is_demo``)."""
         frames, frame = self.frames.view(), self.steps["frame"].view()
-        parts = (self.steps[k].view() for k in ("reward", "terminal", "episode"))
-        reward, terminal, episode = parts
+        reward, terminal, episode = (self.steps[k].view()
+                                     for k in ("reward", "terminal", "episode"))
         return_1, _, discount_1 = n_step_returns(reward, terminal, episode, index, 1, gamma)
         return_n, steps, discount_n = n_step_returns(reward, terminal, episode, index, n, gamma)
         return {"image": frames[frame[index]], "action": self.steps["action"].view()[index],
