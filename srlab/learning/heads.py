@@ -40,6 +40,10 @@ class ReachHead(nn.Module, ABC):
         self.gains = tuple(float(g) for g in gains)
         self.tolerance = tuple(float(t) for t in tolerance)
 
+    def yaw_command(self, yaw: torch.Tensor) -> torch.Tensor:
+        """(...) yaw offset (rad) -> the labels' proportional yaw rate, clipped, in [-1, 1]."""
+        return (self.gains[1] * yaw).clamp(-self.limits[3], self.limits[3]) / self.limits[3]
+
     def clip_speed(self, linear: torch.Tensor) -> torch.Tensor:
         """(..., 3) m/s, shortened by its norm to the speed limit (its direction kept)."""
         speed = linear.norm(dim=-1, keepdim=True).clamp_min(1e-12)
@@ -115,8 +119,7 @@ class VelocityHead(ReachHead):
             raise ValueError("network.yaw_prior=half_turn needs a pose head (head=pose_log or "
                              "head=pose): a velocity head estimates no yaw")
         action = out["action"].clone()
-        towards = (self.gains[1] * centre).clamp(-self.limits[3], self.limits[3]) / self.limits[3]
-        action[..., 3] = torch.where(trusted, action[..., 3], towards)
+        action[..., 3] = torch.where(trusted, action[..., 3], self.yaw_command(centre))
         reached = out["reached_logits"].masked_fill(~trusted, -torch.inf)
         return {**out, "action": action, "reached_logits": reached}
 
@@ -156,10 +159,8 @@ class PoseHead(ReachHead):
     def action(self, pose: torch.Tensor) -> torch.Tensor:
         """(..., 4) relative pose -> the reaching action in [-1, 1]: the same proportional,
         norm-clipped law as the velocity head's labels (srlab.learning.labels.reach_velocity)."""
-        gain_linear, gain_yaw = self.gains
-        linear = self.clip_speed(gain_linear * pose[..., :3])
-        yaw = (gain_yaw * pose[..., 3:]).clamp(-self.limits[3], self.limits[3])
-        return torch.cat([linear, yaw], -1) / self.limits
+        linear = self.clip_speed(self.gains[0] * pose[..., :3]) / self.limits[:3]
+        return torch.cat([linear, self.yaw_command(pose[..., 3:])], -1)
 
     def reached_logit(self, pose: torch.Tensor) -> torch.Tensor:
         """(..., 4) relative pose -> (...) logit, positive inside the task's tolerance."""
