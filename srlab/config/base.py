@@ -16,6 +16,8 @@ PHASES = ("all", "demo", "collect", "train", "eval", "oracle")
 ORACLE_PARTS = ("stage", "reach", "reached")
 # Where the test-time controller takes a bottleneck's height from (network.height).
 HEIGHT_SOURCES = ("learned", "demo")
+# What every Self-Replay net's input may be normalised by (network.input_norm).
+INPUT_NORMS = ("none", "channel_mean")
 
 
 class ConfigError(ValueError):

@@ -9,7 +9,7 @@ from typing import Any, Dict, List, Optional
 
 from omegaconf import MISSING
 
-from srlab.config.base import HEIGHT_SOURCES, require
+from srlab.config.base import HEIGHT_SOURCES, INPUT_NORMS, require
 
 SELECTIONS = ("last", "near_error")
 YAW_PRIORS = ("none", "turn_first", "half_turn", "turn_first+half_turn")
@@ -90,6 +90,10 @@ class NetworkConfig:
     # time; val/stage_acc 1.00 on fork and insert, 0.99 to 1.00 on 4-stage stack); 1: the frame
     # itself (the paper). Per-net encoders only (network=dsae_shared sets 1).
     stage_downsample: int = 2
+    # What every net's input is normalised by (srlab.learning.networks.normalise_input):
+    # channel_mean (each frame's channel means scaled to one value: a light made brighter,
+    # dimmer or tinted divides out on the table) | none: as rendered (the paper).
+    input_norm: str = "none"
 
     def __post_init__(self) -> None:
         require(self.lr > 0, "network.lr", "must be > 0")
@@ -113,6 +117,8 @@ class NetworkConfig:
         require(0 <= self.distractors <= 1, "network.distractors", "must be in [0, 1]")
         require(0 <= self.stage_shuffle <= 1, "network.stage_shuffle", "must be in [0, 1]")
         require(self.stage_downsample >= 1, "network.stage_downsample", "must be >= 1")
+        require(self.input_norm in INPUT_NORMS, "network.input_norm",
+                f"must be one of {', '.join(INPUT_NORMS)}, not {self.input_norm!r}")
         require(self.stage_downsample == 1 or not self.shared_encoder, "network.stage_downsample",
                 "needs per-net encoders (network=dsae)")
         require(self.reached_agreement >= 0, "network.reached_agreement", "must be >= 0")

@@ -31,7 +31,7 @@ from torch import nn
 
 from srlab.learning.heads import ReachHead
 from srlab.learning.optim import adam, adam_with_schedule
-from srlab.learning.networks import DSAE, MLPHead, build_encoder, frames_to_input
+from srlab.learning.networks import DSAE, MLPHead, build_encoder, frames_to_input, normalise_input
 
 SHARED = "shared"
 NEAR_SLOPE_M = 0.004  # (m) frames this close to the bottleneck measure the estimate's slope
@@ -94,6 +94,7 @@ class SelfReplayModule(L.LightningModule):
         tolerance: tuple = (0.005, 10.0),
         reached_sharpness: float = 8.0,
         stage_downsample: int = 1,
+        input_norm: str = "none",
     ):
         """``head``: the reach nets' head, a config node (``_target_`` a
         :class:`srlab.learning.heads.ReachHead` and its settings), or "velocity" (the paper) /
@@ -103,7 +104,8 @@ class SelfReplayModule(L.LightningModule):
         a config node built with ``keypoints`` and ``image_size`` (None: :class:`DSAE`).
         ``stage_downsample``: the stage net sees the frame area-averaged by this factor (2: a
         32x32 image from a 64x64 one, a quarter of its convolutions; which stage a frame is in
-        shows in what is held and where, not in millimetres); 1: the frame itself."""
+        shows in what is held and where, not in millimetres); 1: the frame itself.
+        ``input_norm``: what every net's input is normalised by (:func:`normalise_input`)."""
         super().__init__()
         self.save_hyperparameters()
         self._slope_sums: torch.Tensor | None = None  # (validation only)
@@ -161,8 +163,8 @@ class SelfReplayModule(L.LightningModule):
         return super().load_state_dict(state_dict, strict=strict, assign=assign)
 
     def images_to_input(self, images: np.ndarray | torch.Tensor) -> torch.Tensor:
-        """uint8 (B, H, W, 3) or (H, W, 3) -> float (B, 3, H, W) in [0, 1], module's device."""
-        return frames_to_input(images, self.device)
+        """uint8 (B, H, W, 3) or (H, W, 3) -> float (B, 3, H, W), module's device, normalised."""
+        return normalise_input(frames_to_input(images, self.device), self.hparams.input_norm)
 
     def net_input(self, net: str, images: torch.Tensor) -> torch.Tensor:
         """``net``'s encoder input from a float (B, 3, H, W) batch: the batch itself, or for

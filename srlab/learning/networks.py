@@ -20,10 +20,14 @@ import torch.nn.functional as F
 from hydra.utils import instantiate
 from torch import nn
 
+from srlab.config.base import INPUT_NORMS
+
 # An encoder node (``network.encoder``) that names no other class.
 DEFAULT_ENCODER = {"_target_": "srlab.learning.networks.DSAE"}
 # ITU-R BT.601 luma weights, the usual grey conversion.
 _LUMA = (0.299, 0.587, 0.114)
+# channel_mean: where each channel's mean over the frame goes (2.5x it still fits under 1).
+_NORMED_MEAN = 0.4
 
 
 def _pixel_centres(n: int) -> torch.Tensor:
@@ -43,6 +47,20 @@ def frames_to_input(images, device: torch.device) -> torch.Tensor:
     if images.dim() == 3:
         images = images.unsqueeze(0)
     return images.to(device).permute(0, 3, 1, 2).float().div_(255)
+
+
+def normalise_input(images: torch.Tensor, norm: str) -> torch.Tensor:
+    """float (B, 3, H, W) in [0, 1] -> the same shape and range, normalised by ``norm``:
+    "none" (as rendered, the paper) or "channel_mean" (each frame's channels scaled so that
+    their mean over the frame is 0.4, then clipped to [0, 1]). A light made brighter, dimmer or
+    tinted scales the matte table, most of every frame, by one factor per channel, which
+    channel_mean divides out; the shading of the objects' sides it changes only in part."""
+    if norm == "none":
+        return images
+    if norm != "channel_mean":
+        raise ValueError(f"input norm must be one of {INPUT_NORMS}, got {norm!r}")
+    mean = images.mean(dim=(2, 3), keepdim=True).clamp_min(1e-3)
+    return (images * (_NORMED_MEAN / mean)).clamp_(0, 1)
 
 
 class SpatialSoftArgmax(nn.Module):

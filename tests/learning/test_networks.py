@@ -10,7 +10,9 @@ from torch.utils.data import DataLoader, Dataset
 
 from srlab.learning.keypoint_figure import keypoint_figure
 from srlab.learning.learner import SelfReplayModule, reach_net, reached_net
-from srlab.learning.networks import DSAE, MLPHead, SpatialSoftArgmax
+from srlab.config import compose_config, validate
+from srlab.learning.networks import DSAE, MLPHead, SpatialSoftArgmax, normalise_input
+from srlab.learning.train import build_module
 
 # Lightning's advice to add DataLoader workers does not apply to in-memory tensors on 2 cores.
 pytestmark = pytest.mark.filterwarnings("ignore:.*does not have many workers:UserWarning")
@@ -156,6 +158,32 @@ def test_batch_without_a_stage_still_trains(shared_encoder):
     changed = {name for name, p in module.named_parameters() if not torch.equal(p, before[name])}
     assert any(name.startswith("heads.reach_0.") for name in changed)
     assert not any(name.startswith("heads.reach_1.") for name in changed)
+
+
+def test_channel_mean_norm_divides_out_a_light_that_scales_each_channel():
+    rng = np.random.default_rng(0)
+    images = torch.from_numpy(rng.uniform(0.1, 0.6, (2, 3, 16, 16)).astype(np.float32))
+    light = torch.tensor([1.5, 0.8, 1.2]).view(1, 3, 1, 1)
+    normed = normalise_input(images, "channel_mean")
+    assert torch.allclose(normed.mean(dim=(2, 3)), torch.full((2, 3), 0.4), atol=1e-5)
+    assert torch.allclose(normalise_input(images * light, "channel_mean"), normed, atol=1e-5)
+    assert normalise_input(images, "none") is images
+    with pytest.raises(ValueError, match="input norm"):
+        normalise_input(images, "whiten")
+
+
+@pytest.mark.parametrize("norm", ["none", "channel_mean"])
+def test_network_input_norm_reaches_every_net(norm):
+    """The config key builds a module whose nets see the normalised frame (training and the
+    control loop both take their input from ``images_to_input``): a dimmer, tinted copy of a
+    frame is the same input only with channel_mean."""
+    cfg = validate(compose_config(["task=stack", f"network.input_norm={norm}"]))
+    module = build_module(cfg, num_stages=2).eval()
+    assert module.hparams.input_norm == norm
+    frame = np.random.default_rng(1).integers(60, 200, (64, 64, 3), dtype=np.uint8)
+    dim = (frame * np.array([0.5, 0.75, 0.625])).round().astype(np.uint8)
+    a, b = module.images_to_input(frame), module.images_to_input(dim)
+    assert torch.allclose(a, b, atol=0.01) == (norm == "channel_mean")
 
 
 def test_uint8_frames_are_required():
