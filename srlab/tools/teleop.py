@@ -1,6 +1,5 @@
 """Keyboard teleoperation: a person gives the one demonstration, as in the paper.
 
-    pip install -e '.[teleop]'            # matplotlib, for the window
     python -m srlab.tools.teleop task=cup [seed=0] [--out demo.npz]
 
 A window shows the overview camera and the wrist camera. Every key press is one control step
@@ -112,7 +111,7 @@ def main(argv: list[str]) -> None:
         import matplotlib.pyplot as plt
     except ImportError:
         raise SystemExit("srlab: error: the teleop window needs matplotlib: "
-                         "pip install -e '.[teleop]'") from None
+                         "pip install matplotlib") from None
     backend = plt.get_backend()
     if backend.lower() in _FILE_BACKENDS:
         print(f"srlab: error: no display for the teleop window (matplotlib backend "
