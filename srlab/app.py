@@ -43,6 +43,7 @@ from srlab.run_dir import (
 from srlab.seeding import demo_rng, seed_everything
 from srlab.sim.build import make_robot, make_task
 from srlab.sim.perturb import Perturbations
+from srlab.sim.world import world_fingerprint
 
 log = logging.getLogger("srlab")
 PHASE_ORDER = ("demo", "collect", "train", "eval")
@@ -204,11 +205,13 @@ def print_table(task: str, method: str, summary: dict, paper: float | None, budg
 
 # -- the command ------------------------------------------------------------------------------------
 def run_header(cfg: Config, overrides: list[str]) -> dict:
-    """What the run is, written to results.json with the first phase that completes."""
+    """What the run is, written to results.json with the first phase that completes; ``world``
+    is the fingerprint of the task's scene files (:mod:`srlab.sim.world`)."""
     return {"task": cfg.task.name, "method": method_name(cfg), "collector": cfg.collector.name,
             "network": cfg.network.name, "head": cfg.head.name, "seed": cfg.seed,
             "budget": cfg.budget.name, "overrides": list(overrides), "config": config_dict(cfg),
-            "created": now(), "code_version": code_version(), "versions": library_versions()}
+            "created": now(), "code_version": code_version(), "versions": library_versions(),
+            "world": world_fingerprint(cfg.task.name)}
 
 
 def library_versions() -> dict:
@@ -343,6 +346,7 @@ def _evaluate(cfg: Config, task, robot, run_dir: Path, demo: Demo, logger, recor
             "test_time_config": {k: v for k, v in flat(config_dict(cfg)).items()
                                  if is_test_time(k) and not k.startswith(("phase", "logger"))},
             "paper_success_rate": paper, "created": now(), "code_version": code_version(),
+            "world": world_fingerprint(task.name),
             "effort": method.effort(cfg, record) if result["kind"] == "eval" else None,
             "wall_time_s": time.perf_counter() - start}
         eval_id = pending.commit(evaluation)
