@@ -128,6 +128,10 @@ def _turns(record: dict) -> dict | None:
 
 
 def load_runs(run_dirs: list[Path]) -> Collection:
+    """Read every directory of ``run_dirs``; returns a :class:`Collection` with one entry per
+    evaluation shown (its grouping keys and numbers, and under ``results`` and ``evaluation``
+    the run's results.json and the evaluation record themselves) and the directories that
+    were failed, skipped or superseded."""
     found = Collection()
     for d in map(Path, run_dirs):
         if (d / ERROR_FILE).is_file():
@@ -171,7 +175,8 @@ def load_runs(run_dirs: list[Path]) -> Collection:
                 "frames": (run.get("collection") or {}).get("frames"),
                 "stages": len((run.get("demo") or {}).get("bottleneck_poses") or []) or None,
                 "first_failures": _first_failures(record), "turns": _turns(record),
-                "run_dir": str(d), "record": record["id"]})
+                "run_dir": str(d), "record": record["id"], "results": run,
+                "evaluation_record": record})
             where = record["id"] if record["id"] == RESULTS_FILE else f"{EVALS_DIR}/{record['id']}"
             found.shown.append((str(d), where, f"{method_label(method)}, {evaluation_label(record)}, "
                                 f"test set {record.get('eval_seed')} x {record['episodes']}"))
@@ -179,6 +184,9 @@ def load_runs(run_dirs: list[Path]) -> Collection:
 
 
 def summary_rows(entries: list[dict]) -> list[dict]:
+    """Group ``entries`` (:func:`load_runs`) into rows of the table; returns one dict per row
+    with its grouping keys, the seeds and their success rates, mean, std, the Wilson interval
+    over all its episodes, the paper's number, first failures, turns and its ``entries``."""
     groups: dict[tuple, list[dict]] = defaultdict(list)
     for e in entries:
         key = (e["task"], e["method"], e["network"], e["head"], e["budget"], e["overrides"],
@@ -217,24 +225,34 @@ def summary_rows(entries: list[dict]) -> list[dict]:
             "wilson_95": wilson_interval(successes, total), "episodes": total,
             "mean_frames": float(np.mean(frames)) if all(f is not None for f in frames) else None,
             "paper": paper_success(method, task, stages) if clean else None,
-            "successes": successes, "first_failures": failures, "turns": turns})
+            "successes": successes, "first_failures": failures, "turns": turns,
+            "entries": members})
     return rows
 
 
+def stats_cells(row: dict) -> list[str]:
+    """A row's statistics as table cells: seeds, success per seed, mean, std, 95% CI."""
+    low, high = row["wilson_95"]
+    return [", ".join(map(str, row["seeds"])), ", ".join(f"{x:.2f}" for x in row["rates"]),
+            f"{row['mean']:.2f}", f"{row['std']:.2f}", f"[{low:.2f}, {high:.2f}]"]
+
+
+def fraction(value: float | None) -> str:
+    """A success rate as a table cell (``-`` for none)."""
+    return "-" if value is None else f"{value:.2f}"
+
+
 def markdown(rows: list[dict]) -> str:
+    """The summary table of ``rows`` (:func:`summary_rows`) as markdown."""
     lines = ["| task | method | network | head | budget | overrides | evaluation | test set | "
              "seeds | success per seed | mean | std | 95% CI (all episodes) | frames | paper |",
              "|---|---|---|---|---|---|---|---|---|---|---:|---:|---|---:|---:|"]
     for r in rows:
-        per_seed = ", ".join(f"{x:.2f}" for x in r["rates"])
-        low, high = r["wilson_95"]
-        paper = "-" if r["paper"] is None else f"{r['paper']:.2f}"
         frames = "-" if r["mean_frames"] is None else f"{r['mean_frames']:.0f}"
         lines.append(f"| {r['task']} | {r['method']} | {r['network']} | {r['head']} | "
                      f"{r['budget']} | {r['overrides'] or '-'} | {r['evaluation']} | "
-                     f"{r['test_set']} | {', '.join(map(str, r['seeds']))} | {per_seed} | "
-                     f"{r['mean']:.2f} | {r['std']:.2f} | [{low:.2f}, {high:.2f}] | {frames} | "
-                     f"{paper} |")
+                     f"{r['test_set']} | {' | '.join(stats_cells(r))} | {frames} | "
+                     f"{fraction(r['paper'])} |")
     return "\n".join(lines)
 
 
