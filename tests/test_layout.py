@@ -20,7 +20,7 @@ LAYERS = [
     {"srlab.evaluation"},
     {"srlab.methods"},
     {"srlab.tools"},
-    {"srlab.run_dir", "srlab.app", "srlab.envs", "srlab.__main__"},
+    {"srlab.run_dir", "srlab.app", "srlab.envs", "srlab.__main__", "srlab.report"},
 ]
 
 

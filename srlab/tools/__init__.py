@@ -1,1 +1,1 @@
-"""Tools for people: task pictures, keyboard teleoperation, tolerance tables."""
+"""Tools for people: task pictures, keyboard teleoperation, tolerance tables, the report."""
