@@ -35,8 +35,8 @@ from srlab.evaluation.summary import (
     attribution_markdown, fraction, markdown, method_label, stats_cells,
 )
 from srlab.tools.report_cells import (
-    MISSING, OTHER_RUNS, Cell, Page, build_pages, cell_series, cell_values, normalised,
-    own_overrides, row_series,
+    IN_METHOD_KEY, MISSING, OTHER_RUNS, Cell, Page, build_pages, cell_series, cell_values,
+    normalised, own_overrides, row_series,
 )
 from srlab.tools.report_plots import PLOTS
 
@@ -76,8 +76,11 @@ def experiment_table(page: Page) -> str:
     """The experiment's table: a row per cell (``not yet measured`` where none is), each
     cell's further rows after it, then the rows outside its grid."""
     keys = page.keys
-    head = keys + ["method", "evaluation", "budget", "overrides", "test set", "seeds",
-                   "success per seed", "mean", "std", "95% CI (all episodes)", "paper", "notes"]
+    # (where the grid names the method, its columns say it already)
+    show_method = not set(keys) & set(IN_METHOD_KEY)
+    head = keys + ["method"] * show_method + [
+        "evaluation", "budget", "overrides", "test set", "seeds", "success per seed", "mean",
+        "std", "95% CI (all episodes)", "paper", "notes"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
 
     def line(values: dict, row: dict | None, paper, notes: str, expected: dict | None = None):
@@ -88,7 +91,8 @@ def experiment_table(page: Page) -> str:
         else:
             fields = [row["method"], row["evaluation"], row["budget"],
                       own_overrides(row, keys) or "-", row["test_set"], *stats_cells(row)]
-        cells = [values.get(k, "?") for k in keys] + fields + [fraction(paper), notes]
+        cells = ([values.get(k, "?") for k in keys] + fields[0 if show_method else 1:]
+                 + [fraction(paper), notes])
         lines.append("| " + " | ".join(map(str, cells)) + " |")
 
     for cell in page.cells:

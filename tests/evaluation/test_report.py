@@ -209,3 +209,25 @@ def test_any_world_mixes_the_other_worlds_runs_in_marked(runs, tmp_path):
     assert ("### Mixed in from another world version of the task (--any-world)\n\n"
             f"- {paths[0] / 'stack_stages' / '2026-12-18_10-00-00' / '6'}: world 0123456789ab") \
         in (tmp_path / "stack_stages.md").read_text()
+
+
+def test_an_efficiency_curve_joins_a_methods_numbers_of_demos_and_a_plot_without_data_says_so(
+        tmp_path):
+    from srlab.tools.report_plots import (
+        efficiency_operator_time, method_family, success_against_frames,
+    )
+
+    assert method_family({"series": "bc_20"}) == method_family({"series": "bc_1"}) == "bc"
+    assert method_family({"series": "ril_10, task.stages=2"}) == "ril, task.stages=2"
+    items = []
+    for demos, successes in ((1, 2), (20, 12)):
+        effort = {"demonstrations": demos, "operator_demo_s": 10.0 * demos, "datapoints": 100}
+        entry = {"results": {}, "evaluation_record": {"effort": effort}}
+        row = {"mean": successes / 20, "wilson_95": wilson_interval(successes, 20),
+               "evaluation": "-", "entries": [entry]}
+        items.append({"task": "cup", "series": f"bc_{demos}", "row": row, "paper": None})
+    assert efficiency_operator_time(items, tmp_path / "time.png") is None  # drawn
+    why = success_against_frames(items, tmp_path / "frames.png")  # BC collects no frames
+    assert why == "no measured cell records frames per stage"
+    for name in ("time.png", "frames.png"):
+        assert imread(tmp_path / name).ndim == 3
