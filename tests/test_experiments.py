@@ -2,11 +2,14 @@
 of each runs on the smoke budget through the multirun path a user takes."""
 
 import json
+import re
 
 import pytest
+from matplotlib.image import imread
 from omegaconf import OmegaConf
 
 from srlab.config import CONF_DIR, compose_config, group_options, validate
+from srlab.tools.report import SMOKE_NOTE
 
 from conftest import SMOKE_RUN, run_srlab
 
@@ -71,3 +74,12 @@ def test_one_job_of_each_experiment_runs_on_the_smoke_budget(name, tmp_path):
             node = node[part]
         assert node == value, key
     assert (tmp_path / "summary.md").exists()
+    # the report builds from the sweep: the job's measurement on its experiment's page, every
+    # plot the page names a PNG that opens
+    out = tmp_path.parent / f"{tmp_path.name}_report"
+    report = run_srlab(str(tmp_path), "--out", str(out), module="srlab.report")
+    assert report.returncode == 0, report.stderr[-2000:]
+    page = (out / f"{name}.md").read_text()
+    assert f"- {jobs[0]}: evals/000 (" in page and SMOKE_NOTE in page
+    plots = re.findall(r"!\[[^]]*\]\(([^)]+)\)", page)
+    assert len(plots) == 5 and all(imread(out / p).ndim == 3 for p in plots)
