@@ -158,7 +158,9 @@ def write_page(page: Page, out: Path, any_world: bool) -> str:
                 "Runs of no experiment sweep, grouped as `python -m srlab.evaluation.summary` "
                 "does." if page.name == OTHER_RUNS else
                 f"No conf/experiment/{page.name}.yaml in this checkout: no grid of cells.",
-                "", "## Table", "", markdown(page.extra) if page.extra else "(no evaluated runs)"]
+                "", "## Table", "", markdown(page.extra) if page.extra else
+                "(no evaluated run" + (" of this checkout's worlds: see the runs not mixed in"
+                                       if page.other_world else "") + ")"]
     rows = [c.own for c in page.cells if c.own] + [r for c in page.cells for r in c.more]
     keys = page.keys
     failures = attribution_markdown([{**r, "overrides": own_overrides(r, keys)}

@@ -221,12 +221,12 @@ def own_overrides(row: dict, grid_keys) -> str:
 
 
 def row_series(row: dict) -> str:
-    """A row's label in plots (other runs): its method, evaluation, other overrides and a
-    budget but the default."""
+    """A row's label in plots (other runs): its method, evaluation, other overrides, a budget
+    but the default, and its test set (the summary's row keys but the task)."""
     parts = [row["method"]] + ([row["evaluation"]] if row["evaluation"] != "-" else [])
     parts += own_overrides(row, ()).split()
-    return ", ".join(parts + ([f"budget={row['budget']}"]
-                              if row["budget"] not in ("default", "") else []))
+    parts += [f"budget={row['budget']}"] if row["budget"] not in ("default", "") else []
+    return ", ".join(parts + [f"test set {row['test_set']}"])
 
 
 def cell_series(cell: Cell) -> str:

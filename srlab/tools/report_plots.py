@@ -16,6 +16,7 @@ import re
 from pathlib import Path
 
 import numpy as np
+from matplotlib import colormaps
 from matplotlib.figure import Figure
 
 from srlab.evaluation.attribution import FAILURE_KINDS
@@ -24,7 +25,8 @@ PANEL_INCHES = (3.4, 2.8)
 DPI = 90
 PANELS_PER_ROW = 4
 MIN_WIDTH = 5.5
-LEGEND_WIDTH = 2.5
+BAR_INCHES = 0.3
+LABEL_CHARS = 60
 MISSING_LABEL = "not yet measured"
 PAPER_LABEL = "paper"
 
@@ -40,6 +42,27 @@ def _figure(panels: int) -> tuple[Figure, list]:
     for ax in axes[panels:]:
         ax.set_visible(False)
     return fig, axes[:max(panels, 1)]
+
+
+def _colour(k: int, n: int):
+    """The k-th of n colours: matplotlib's ten, or twenty (tab20) for more series."""
+    return f"C{k}" if n <= 10 else colormaps["tab20"](k % 20)
+
+
+def short(label: str) -> str:
+    """A series label as plots show it: a run directory by its last name, at most
+    ``LABEL_CHARS`` characters."""
+    label = re.sub(r"(data_from=)\S*/([^/,\s]+)", r"\1\2", label)
+    return label if len(label) <= LABEL_CHARS else label[:LABEL_CHARS - 1] + "\u2026"
+
+
+def _legend_below(fig: Figure, handles: list, labels: list[str]) -> None:
+    """The figure's legend under its axes, in as many columns as its width holds, the figure
+    made taller by the legend's rows."""
+    width, height = fig.get_size_inches()
+    cols = max(1, min(len(labels), int(width // 3.6)))
+    fig.set_size_inches(width, height + 0.18 * math.ceil(len(labels) / cols) + 0.2)
+    fig.legend(handles, labels, fontsize=7, loc="outside lower center", ncols=cols)
 
 
 def _no_data(path: Path, title: str, why: str) -> str:
@@ -63,41 +86,45 @@ def _interval(row: dict) -> tuple[float, float]:
 
 
 def success_bars(items: list[dict], path: Path) -> str | None:
-    """Bars of mean success per task (x) and series (colour), the 95% Wilson interval as error
-    bars and the paper's number as a black tick; a cell not yet measured is an ``x`` at 0."""
+    """Bars of mean success, grouped by task, a colour per series, the 95% Wilson interval as
+    error bars and the paper's number as a red tick; a cell not yet measured is an ``x``."""
     title = "success per task and method (95% Wilson interval)"
     if not any(i["row"] is not None for i in items):
         return _no_data(path, title, "no cell is measured yet")
     tasks, series = _tasks(items), list(dict.fromkeys(i["series"] for i in items))
     fig, (ax,) = _figure(1)
-    # (about a third of an inch a bar, and room for the legend beside the axes)
-    fig.set_size_inches(max(MIN_WIDTH, 0.35 * len(tasks) * len(series) + 1.5) + LEGEND_WIDTH,
-                        PANEL_INCHES[1] + 0.4)
-    width = 0.8 / max(len(series), 1)
-    labelled = set()
-    for k, name in enumerate(series):
-        for i in (i for i in items if i["series"] == name):
-            x = tasks.index(i["task"]) - 0.4 + (k + 0.5) * width
+    bars = len(items) + len(tasks)  # (a bar's width between tasks)
+    fig.set_size_inches(max(MIN_WIDTH, BAR_INCHES * bars + 1.0), PANEL_INCHES[1])
+    handles: dict[str, object] = {}
+    x, centres = 0, []
+    for task in tasks:
+        here = sorted((i for i in items if i["task"] == task),
+                      key=lambda i: series.index(i["series"]))
+        centres.append(x + (len(here) - 1) / 2)
+        for i in here:
             if i["row"] is None:
-                ax.plot([x], [0.02], marker="x", color="grey", linestyle="none",
-                        label=None if MISSING_LABEL in labelled else MISSING_LABEL)
-                labelled.add(MISSING_LABEL)
+                handles[MISSING_LABEL] = ax.plot([x], [0.02], marker="x", color="grey",
+                                                 linestyle="none")[0]
             else:
                 low, high = _interval(i["row"])
-                ax.bar([x], [i["row"]["mean"]], width, color=f"C{k}", yerr=[[low], [high]],
-                       capsize=2, label=None if name in labelled else name)
-                labelled.add(name)
+                k = series.index(i["series"])
+                handles[i["series"]] = ax.bar([x], [i["row"]["mean"]], 0.8,
+                                              color=_colour(k, len(series)),
+                                              yerr=[[low], [high]], capsize=2)
             if i["paper"] is not None:
-                ax.plot([x], [i["paper"]], marker="_", markersize=14, markeredgewidth=2,
-                        color="red", linestyle="none",
-                        label=None if PAPER_LABEL in labelled else PAPER_LABEL)
-                labelled.add(PAPER_LABEL)
-    ax.set_xticks(range(len(tasks)), tasks, fontsize=8)
-    ax.set_xlim(-0.6, max(len(tasks), 2) - 0.4)
+                handles[PAPER_LABEL] = ax.plot([x], [i["paper"]], marker="_", markersize=12,
+                                               markeredgewidth=2, color="red",
+                                               linestyle="none")[0]
+            x += 1
+        x += 1
+    ax.set_xticks(centres, tasks, fontsize=8)
+    ax.set_xlim(-1, x - 1)
     ax.set_ylim(0, 1.05)
     ax.set_ylabel("success rate")
     ax.set_title(title, fontsize=9)
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    order = [s for s in series if s in handles] + [k for k in (PAPER_LABEL, MISSING_LABEL)
+                                                   if k in handles]
+    _legend_below(fig, [handles[k] for k in order], [short(k) for k in order])
     fig.savefig(path)
     return None
 
@@ -160,14 +187,15 @@ def _curves(items: list[dict], path: Path, title: str, xlabel: str, x_of, line_o
     tasks = [t for t in _tasks(items) if t in points]
     fig, axes = _figure(len(tasks))
     lines = list(dict.fromkeys(line for t in tasks for line in points[t]))
+    handles = {}
     for ax, task in zip(axes, tasks):
         for line, pts in points[task].items():
             pts.sort(key=lambda p: p[0])
             xs = [p[0] for p in pts]
             ys = [p[1]["mean"] for p in pts]
             err = np.array([_interval(p[1]) for p in pts]).T
-            ax.errorbar(xs, ys, yerr=err, marker="o", capsize=2, label=line,
-                        color=f"C{lines.index(line)}")
+            handles[line] = ax.errorbar(xs, ys, yerr=err, marker="o", capsize=2,
+                                        color=_colour(lines.index(line), len(lines)))
             for x, row in pts if label_of else ():
                 ax.annotate(label_of(row), (x, row["mean"]), fontsize=7,
                             textcoords="offset points", xytext=(3, 3))
@@ -175,8 +203,8 @@ def _curves(items: list[dict], path: Path, title: str, xlabel: str, x_of, line_o
         ax.set_ylim(0, 1.05)
         ax.set_xlabel(xlabel, fontsize=8)
         ax.set_ylabel("success rate", fontsize=8)
-        ax.legend(fontsize=7)
     fig.suptitle(title, fontsize=10)
+    _legend_below(fig, [handles[k] for k in lines], [short(k) for k in lines])
     fig.savefig(path)
     return None
 
@@ -226,38 +254,38 @@ def success_against_frames(items: list[dict], path: Path) -> str | None:
 
 
 def failure_attribution(items: list[dict], path: Path) -> str | None:
-    """Per task, a stacked bar per series: the fraction of its episodes that succeeded and
-    that each kind of first failure ended (srlab/evaluation/attribution.py)."""
+    """A horizontal stacked bar per task and series: the fraction of its episodes that
+    succeeded and that each kind of first failure ended (srlab/evaluation/attribution.py)."""
     title = "how episodes ended: success or the first failure (fraction)"
     measured = [i for i in items if i["row"] is not None and i["row"]["first_failures"] is not None]
     if not measured:
         return _no_data(path, title, "no measured cell attributes its failures")
     tasks = _tasks(measured)
-    fig, axes = _figure(len(tasks))
+    measured.sort(key=lambda i: tasks.index(i["task"]))  # (stable: series order kept)
+    fig, (ax,) = _figure(1)
+    fig.set_size_inches(max(MIN_WIDTH, 8.0), BAR_INCHES * len(measured) + 1.2)
     parts = ("success", *FAILURE_KINDS, "unattributed")
-    drawn = set()
-    for ax, task in zip(axes, tasks):
-        here = [i for i in measured if i["task"] == task]
-        for x, i in enumerate(here):
-            row = i["row"]
-            counts = {k: sum(row["first_failures"].get(k, {}).values()) for k in FAILURE_KINDS}
-            counts["success"] = row["successes"]
-            counts["unattributed"] = row["episodes"] - row["successes"] - sum(
-                counts[k] for k in FAILURE_KINDS)
-            bottom = 0.0
-            for k, part in enumerate(parts):
-                share = counts[part] / row["episodes"] if row["episodes"] else 0.0
-                if share > 0:
-                    ax.bar([x], [share], 0.7, bottom=bottom, color=f"C{k}",
-                           label=part.replace("_", " ") if part not in drawn else None)
-                    drawn.add(part)
-                    bottom += share
-        ax.set_xticks(range(len(here)), [i["series"] for i in here], fontsize=7, rotation=20)
-        ax.set_xlim(-0.6, max(len(here), 3) - 0.4)  # (a lone bar as narrow as one of three)
-        ax.set_ylim(0, 1.0)
-        ax.set_title(task, fontsize=9)
-    fig.legend(fontsize=7, loc="outside lower center", ncols=3)
-    fig.suptitle(title, fontsize=10)
+    handles = {}
+    for y, i in enumerate(measured):
+        row = i["row"]
+        counts = {k: sum(row["first_failures"].get(k, {}).values()) for k in FAILURE_KINDS}
+        counts["success"] = row["successes"]
+        counts["unattributed"] = row["episodes"] - row["successes"] - sum(
+            counts[k] for k in FAILURE_KINDS)
+        left = 0.0
+        for k, part in enumerate(parts):
+            share = counts[part] / row["episodes"] if row["episodes"] else 0.0
+            if share > 0:
+                handles[part] = ax.barh([y], [share], 0.7, left=left,
+                                        color=_colour(k, len(parts)))
+                left += share
+    ax.set_yticks(range(len(measured)), [short(f"{i['task']}: {i['series']}") for i in measured],
+                  fontsize=7)
+    ax.invert_yaxis()
+    ax.set_xlim(0, 1.0)
+    ax.set_title(title, fontsize=9)
+    order = [p for p in parts if p in handles]
+    _legend_below(fig, [handles[p] for p in order], [p.replace("_", " ") for p in order])
     fig.savefig(path)
     return None
 
