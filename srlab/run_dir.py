@@ -11,23 +11,12 @@ from pathlib import Path
 from omegaconf import OmegaConf
 
 from srlab.config import Config
+from srlab.config.test_time import flat, is_test_time, under
 from srlab.demonstration.demo import Demo
 from srlab.evaluation.results import RecordError, read_results
 from srlab.learning.train import POLICY_FILE, check_checkpoint
 
 DEMO_FILE = "demo.npz"
-
-# Config keys that only change how a trained run is evaluated: a later evaluation may set them
-# differently from the run's own config (and its record says so). Every other key describes
-# the run itself and must match what the run directory was made with.
-TEST_TIME_KEYS = ("phase", "logger", "eval", "budget.eval_episodes", "budget.max_episode_steps",
-                  "network.reached_threshold", "network.reached_agreement", "network.stage_gate",
-                  "network.stage_back_steps", "network.reached_frames", "network.height",
-                  "network.yaw_prior", "network.yaw_prior_within_deg", "head.reached_threshold")
-# Test-time keys added after runs were made whose default is not what those runs did: the
-# value that does what they did (a run recorded without the key had it).
-TEST_TIME_BEFORE = {"network.yaw_prior": "none"}
-
 
 # Config keys that shape the collected data: a run may train on another run's data
 # (``data_from``) only where all of them are the same. The networks' size may differ (like
@@ -41,15 +30,6 @@ DATA_FACTS = ("demo", "collection", "dataset_fingerprint", "dataset_size_per_sta
 
 class MissingInput(RuntimeError):
     """A phase was asked to run on a run directory that lacks an earlier phase's output."""
-
-
-def flat(value, prefix: str = "") -> dict:
-    if isinstance(value, dict):
-        out = {}
-        for k, v in value.items():
-            out.update(flat(v, f"{prefix}{k}."))
-        return out
-    return {prefix[:-1]: value}
 
 
 # Classes whose modules moved into srlab's subpackages (after 6f62f1f): a run made before names
@@ -68,23 +48,15 @@ def recorded_config(record: dict) -> dict:
     return {k: MOVED_TARGETS.get(v, v) if k.endswith("_target_") else v for k, v in old.items()}
 
 
-def under(key: str, prefixes) -> bool:
-    """``key`` is one of ``prefixes`` or inside one of them (``eval`` holds ``eval.seed``)."""
-    return any(key == k or key.startswith(k + ".") for k in prefixes)
-
-
-def is_test_time(key: str) -> bool:
-    return under(key, TEST_TIME_KEYS)
-
-
 def config_dict(cfg: Config) -> dict:
     return OmegaConf.to_container(OmegaConf.structured(cfg))
 
 
 def check_fits_run(cfg: Config, record: dict, run_dir: Path) -> None:
     """Refuse a command that describes another run than the one ``run_dir`` holds: every key
-    but the test-time ones (:data:`TEST_TIME_KEYS`) must have the value the run was made with.
-    Keys the record lacks (added to srlab since) are not compared."""
+    but the test-time ones (:data:`srlab.config.test_time.TEST_TIME_KEYS`) must have the
+    value the run was made with. Keys the record lacks (added to srlab since) are not
+    compared."""
     if not record:
         return
     if record.get("method") == "oracle" and cfg.phase != "oracle":

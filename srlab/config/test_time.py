@@ -1,0 +1,35 @@
+"""Which config keys only change how a trained run is evaluated (the test-time ones), and the
+flat ``group.key`` names they are given in: read by the commands that check a run directory
+(:mod:`srlab.run_dir`) and by the evaluation labels (:mod:`srlab.evaluation.labels`), which
+must not import the training stack to read a record."""
+
+from __future__ import annotations
+
+# Config keys that only change how a trained run is evaluated: a later evaluation may set them
+# differently from the run's own config (and its record says so). Every other key describes
+# the run itself and must match what the run directory was made with.
+TEST_TIME_KEYS = ("phase", "logger", "eval", "budget.eval_episodes", "budget.max_episode_steps",
+                  "network.reached_threshold", "network.reached_agreement", "network.stage_gate",
+                  "network.stage_back_steps", "network.reached_frames", "network.height",
+                  "network.yaw_prior", "network.yaw_prior_within_deg", "head.reached_threshold")
+# Test-time keys added after runs were made whose default is not what those runs did: the
+# value that does what they did (a run recorded without the key had it).
+TEST_TIME_BEFORE = {"network.yaw_prior": "none"}
+
+
+def flat(value, prefix: str = "") -> dict:
+    if isinstance(value, dict):
+        out = {}
+        for k, v in value.items():
+            out.update(flat(v, f"{prefix}{k}."))
+        return out
+    return {prefix[:-1]: value}
+
+
+def under(key: str, prefixes) -> bool:
+    """``key`` is one of ``prefixes`` or inside one of them (``eval`` holds ``eval.seed``)."""
+    return any(key == k or key.startswith(k + ".") for k in prefixes)
+
+
+def is_test_time(key: str) -> bool:
+    return under(key, TEST_TIME_KEYS)
