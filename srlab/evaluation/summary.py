@@ -7,9 +7,11 @@ under its ``evals/`` (what was measured; a run from before evaluation records co
 ``results.json`` as one). Rows group runs by task, method, network, head and budget, by every
 other command-line override of the run except ``seed`` (so a sweep over
 ``network.shuffle_others=0,0.8`` gives one row per value), and by the evaluation: its
-perturbations or test-time changes (``evaluation``) and its test set (``eval.seed`` x
-episodes). Per row: the seeds, each seed's success rate, their mean and standard deviation, a
-95% Wilson interval over all the row's episodes, and the paper's number where there is one.
+perturbations and every controller setting that is not the present default, whatever the
+default was when the run was made (``evaluation``: :mod:`srlab.evaluation.labels`), and its
+test set (``eval.seed`` x episodes). Per row: the seeds, each seed's success rate, their mean
+and standard deviation, a 95% Wilson interval over all the row's episodes, and the paper's
+number where there is one.
 
 Where a run holds several evaluations with the same settings, the latest is shown; the notes
 under the table name the record behind every number, and list the directories that were
@@ -30,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from srlab.evaluation.attribution import FAILURE_KINDS, failure_counts
+from srlab.evaluation.labels import OLD_HEAD, evaluation_label
 from srlab.evaluation.paper import paper_success
 from srlab.evaluation.results import (
     ERROR_FILE, EVALS_DIR, RESULTS_FILE, RecordError, eval_records, read_json, read_results,
@@ -70,24 +73,6 @@ def method_key(run: dict) -> str:
 def method_label(key: str) -> str:
     """How tables show a method: Self-Replay by its collector (active, random), as the paper."""
     return key.removeprefix("self_replay_")
-
-
-def evaluation_label(record: dict) -> str:
-    """What an evaluation changed from a clean one: perturbations, test-time settings."""
-    p = record.get("perturbations") or {}
-    parts = []
-    if p.get("distractors"):
-        parts.append(f"distractors={p['distractors']}")
-    if p.get("lighting_moved"):
-        parts.append("lighting moved")
-    if p.get("disturbance"):
-        parts.append("disturbance")
-    parts += [f"{k}={v}" for k, v in sorted((record.get("controller") or {}).items())]
-    if record.get("oracle_parts"):
-        parts.append("oracle=" + "+".join(record["oracle_parts"]))
-    if (record.get("interaction") or {}).get("kind", "replay") != "replay":
-        parts.append(f"interaction={record['interaction']['kind']}")
-    return ", ".join(parts) or "-"
 
 
 def _legacy_record(results: dict) -> dict:
@@ -157,19 +142,19 @@ def load_runs(run_dirs: list[Path]) -> Collection:
             continue
         latest: dict[tuple, dict] = {}
         for record in records:  # oldest first: a later one with the same settings wins
-            key = (record.get("kind"), evaluation_label(record), record.get("eval_seed"),
+            key = (record.get("kind"), evaluation_label(record, run), record.get("eval_seed"),
                    record.get("episodes"))
             if key in latest:
                 found.hidden.append((str(d), latest[key]["id"]))
             latest[key] = record
-        for record in latest.values():
+        for (_, label, _, _), record in latest.items():
             method = "oracle" if record.get("kind") == "oracle" else method_key(run)
             found.entries.append({
                 "task": run.get("task"), "method": method,
                 "network": (run.get("network") or "") if method != "oracle" else "-",
-                "head": (run.get("head") or "velocity") if method != "oracle" else "-",
+                "head": (run.get("head") or OLD_HEAD) if method != "oracle" else "-",
                 "budget": run.get("budget") or "", "overrides": other_overrides(run),
-                "evaluation": evaluation_label(record), "eval_seed": record.get("eval_seed"),
+                "evaluation": label, "eval_seed": record.get("eval_seed"),
                 "episodes": record["episodes"], "successes": record["successes"],
                 "success_rate": record["success_rate"], "seed": run.get("seed"),
                 "frames": (run.get("collection") or {}).get("frames"),
@@ -178,7 +163,7 @@ def load_runs(run_dirs: list[Path]) -> Collection:
                 "run_dir": str(d), "record": record["id"], "results": run,
                 "evaluation_record": record})
             where = record["id"] if record["id"] == RESULTS_FILE else f"{EVALS_DIR}/{record['id']}"
-            found.shown.append((str(d), where, f"{method_label(method)}, {evaluation_label(record)}, "
+            found.shown.append((str(d), where, f"{method_label(method)}, {label}, "
                                 f"test set {record.get('eval_seed')} x {record['episodes']}"))
     return found
 

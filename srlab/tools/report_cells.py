@@ -13,6 +13,7 @@ from pathlib import Path
 from omegaconf import OmegaConf
 
 from srlab.config import CONF_DIR, compose_config, validate
+from srlab.config.test_time import flat, is_test_time
 from srlab.evaluation.paper import paper_success
 from srlab.evaluation.results import ERROR_FILE, RESULTS_FILE, RecordError, read_json
 from srlab.evaluation.summary import evaluation_label, load_runs, method_label, summary_rows
@@ -168,21 +169,26 @@ def _composed(name: str, items: tuple[tuple[str, str], ...]):
 def expected_cell(name: str, values: dict[str, str]) -> dict | None:
     """What experiment ``name``'s config makes of a cell (``values``: key -> value as the
     sweep spells them): ``task``, ``method`` (its key), ``evaluation`` (summary's label of the
-    evaluation it asks for), ``eval_seed`` and ``paper`` (the paper's number for a clean
-    evaluation, else None); None if the cell does not compose.
+    evaluation it asks for, the controller settings it sets among it), ``eval_seed`` and
+    ``paper`` (the paper's number for a clean evaluation, else None); None if the cell does
+    not compose.
 
-    Composed without the task where the grid has one: no method's key depends on the task, and
-    it saves a Hydra composition per task."""
+    Composed without the task where the grid has one: no method's key nor controller setting
+    depends on the task, and it saves a Hydra composition per task."""
     cfg = _composed(name, tuple((k, v) for k, v in values.items() if k != "task"))
     if cfg is None:
         return None
     task = values.get("task", cfg.task.name)
     key = "oracle" if cfg.phase == "oracle" else make_method(cfg).key(cfg)
     e = cfg.eval
+    test_time = {k: v for k, v in flat(OmegaConf.to_container(OmegaConf.structured(cfg))).items()
+                 if is_test_time(k)}
     evaluation = evaluation_label({
+        "kind": "oracle" if key == "oracle" else "eval", "method": key,
         "perturbations": {"distractors": e.distractors, "lighting_moved": e.lighting.moved,
-                          "disturbance": e.disturbance},
-        "oracle_parts": list(e.oracle), "interaction": {"kind": e.interaction}})
+                          "disturbance": e.disturbance}, "test_time_config": test_time,
+        "oracle_parts": list(e.oracle), "interaction": {"kind": e.interaction}},
+        {"head": cfg.head.name})
     stages = getattr(cfg.task, "stages", None) if task == cfg.task.name else None
     clean = evaluation == "-" and key != "oracle"
     return {"task": task, "method": key, "evaluation": evaluation, "eval_seed": e.seed,

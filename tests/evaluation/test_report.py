@@ -48,7 +48,8 @@ def _run(path, experiment, task, seed, successes, *, overrides=(), config=None, 
                   "perturbations": {"distractors": 0, "lighting_moved": False,
                                     "disturbance": False},
                   "per_episode": per_episode, "effort": effort, "world": results.get("world"),
-                  "test_time_config": {"eval.distractors": 0, "eval.seed": 1000}}
+                  "test_time_config": {"eval.distractors": 0, "eval.seed": 1000,
+                                       "network.yaw_prior": "turn_first"}}
         (path / "evals" / "000").mkdir(parents=True)
         (path / "evals" / "000" / "record.json").write_text(json.dumps(record))
         results.update({k: record[k] for k in ("episodes", "successes", "success_rate",
@@ -231,3 +232,11 @@ def test_an_efficiency_curve_joins_a_methods_numbers_of_demos_and_a_plot_without
     assert why == "no measured cell records frames per stage"
     for name in ("time.png", "frames.png"):
         assert imread(tmp_path / name).ndim == 3
+
+
+def test_a_cell_expects_the_controller_settings_its_config_sets_against_the_present_defaults():
+    from srlab.tools.report_cells import expected_cell
+
+    assert expected_cell("self_replay_table", {"collector": "active"})["evaluation"] == "-"
+    cell = expected_cell("self_replay_table", {"collector": "active", "network.yaw_prior": "none"})
+    assert cell["evaluation"] == "network.yaw_prior=none" and cell["paper"] is None

@@ -100,3 +100,89 @@ def test_successes_are_counted_by_the_largest_turn_an_episode_began_a_stage_with
     rows = summary_rows(found.entries)
     assert rows[0]["turns"] == {"0-45": [1, 2], "45-90": [1, 1], "90-180": [0, 1]}
     assert "| fork | random | - | - | 1000 x 4 | 1/2 | 1/1 | 0/1 |" in render(found)
+
+
+# -- evaluation labels: the controller settings against the present defaults -------------------
+PRESENT = {"network.yaw_prior": "turn_first", "network.yaw_prior_within_deg": 15.0,
+           "network.reached_threshold": None, "network.stage_gate": True,
+           "head.reached_threshold": 0.9}
+
+
+def _made(path, seed, network, method="self_replay_active", head="pose_log"):
+    """A run whose results.json recorded ``network`` as its config's network node (an old run:
+    one without ``yaw_prior``, the key added since)."""
+    path.mkdir()
+    (path / "results.json").write_text(json.dumps({
+        "task": "cup", "collector": "active", "network": "dsae", "head": head,
+        "budget": "default", "seed": seed, "method": method,
+        "config": {"network": {"name": "dsae", **network}, "head": {"name": head}}}))
+    return path
+
+
+def _evaluated(run_dir, number, successes, test_time=None, command=()):
+    """An evaluation record of ``run_dir``: ``test_time`` its test_time_config (None: a
+    record from before there was one), ``command`` its command's overrides."""
+    path = run_dir / "evals" / f"{number:03d}"
+    path.mkdir(parents=True)
+    record = {"kind": "eval", "episodes": 20, "successes": successes, "eval_seed": 1000,
+              "success_rate": successes / 20, "controller": {"kept": "as the app writes it"},
+              "command_overrides": list(command),
+              "perturbations": {"distractors": 0, "lighting_moved": False, "disturbance": False}}
+    if test_time is not None:
+        record["test_time_config"] = {"eval.seed": 1000, **test_time}
+    (path / "record.json").write_text(json.dumps(record))
+
+
+def _labels(dirs) -> dict:
+    return {(e["run_dir"].rsplit("/", 1)[-1], e["record"]): e["evaluation"]
+            for e in load_runs(dirs).entries}
+
+
+def test_the_same_controller_shares_a_row_whenever_its_run_was_made(tmp_path):
+    old = _made(tmp_path / "old", 0, {"stage_gate": True})  # made before yaw_prior existed
+    _evaluated(old, 0, 15, {"network.stage_gate": True, "head.reached_threshold": 0.9})
+    _evaluated(old, 1, 19, PRESENT)  # re-evaluated with the present default prior
+    now = _made(tmp_path / "now", 1, {"stage_gate": True, "yaw_prior": "turn_first"})
+    _evaluated(now, 0, 18, PRESENT)
+    assert _labels([old, now]) == {("old", "000"): "network.yaw_prior=none",
+                                   ("old", "001"): "-", ("now", "000"): "-"}
+    rows = summary_rows(load_runs([old, now]).entries)
+    assert [(r["evaluation"], r["seeds"], r["rates"]) for r in rows] == [
+        ("-", [0, 1], [0.95, 0.9]), ("network.yaw_prior=none", [0], [0.75])]
+    assert rows[0]["paper"] is not None and rows[1]["paper"] is None
+
+
+def test_a_run_made_with_the_old_default_evaluated_as_it_was_made_names_it(tmp_path):
+    made = _made(tmp_path / "none", 0, {"yaw_prior": "none"})  # set then, recorded
+    _evaluated(made, 0, 15, {**PRESENT, "network.yaw_prior": "none"})
+    before = _made(tmp_path / "before", 1, {})  # made and evaluated before there were records
+    _evaluated(before, 0, 16)
+    assert set(_labels([made, before]).values()) == {"network.yaw_prior=none"}
+
+
+def test_a_setting_changed_at_test_time_is_named_and_a_key_the_record_lacks_comes_from_its_command(
+        tmp_path):
+    run = _made(tmp_path / "run", 0, {"yaw_prior": "turn_first"})
+    _evaluated(run, 0, 17, {**PRESENT, "network.reached_threshold": 0.95,
+                            "network.stage_gate": False})
+    # (a record from before yaw_prior was a test-time key: its value is in the command)
+    old = _made(tmp_path / "old", 1, {})
+    _evaluated(old, 0, 18, {"network.stage_gate": True}, command=["network.yaw_prior=turn_first"])
+    _evaluated(old, 1, 12, {"network.stage_gate": True},
+               command=["eval.seed=1000", "network.yaw_prior_within_deg=10"])
+    assert _labels([run, old]) == {
+        ("run", "000"): "network.reached_threshold=0.95, network.stage_gate=False",
+        ("old", "000"): "-",
+        ("old", "001"): "network.yaw_prior=none, network.yaw_prior_within_deg=10.0"}
+
+
+def test_the_heads_threshold_is_its_own_and_a_baseline_names_no_controller_setting(tmp_path):
+    pose_log = _made(tmp_path / "pose_log", 0, {"yaw_prior": "turn_first"})
+    _evaluated(pose_log, 0, 17, PRESENT)  # pose_log's 0.9 is its default
+    velocity = _made(tmp_path / "velocity", 0, {"yaw_prior": "turn_first"}, head="velocity")
+    _evaluated(velocity, 0, 17, PRESENT)  # velocity's is 0.5
+    sift = _made(tmp_path / "sift", 0, {}, method="sift")  # its policy reads none of them
+    _evaluated(sift, 0, 9, {"network.stage_gate": True})
+    assert _labels([pose_log, velocity, sift]) == {
+        ("pose_log", "000"): "-", ("velocity", "000"): "head.reached_threshold=0.9",
+        ("sift", "000"): "-"}

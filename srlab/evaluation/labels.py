@@ -1,0 +1,124 @@
+"""What an evaluation changed from a clean one, as the summary's and the report's rows name it
+(:func:`evaluation_label`): its perturbations, its oracle parts, its interaction, and every
+test-time setting of the Self-Replay controller (the ``network.*`` and ``head.*`` keys of
+:data:`srlab.config.test_time.TEST_TIME_KEYS`) whose value differs from the present defaults.
+
+The present defaults, not the run's own config (the record's ``controller``, written by
+srlab/app.py, compares with that one): a default that changed after a run was made would
+otherwise give the same setting two names, and two settings one. Labels are computed when the
+records are read; the records are not changed.
+"""
+
+from __future__ import annotations
+
+import functools
+
+from omegaconf import OmegaConf
+
+from srlab.config.test_time import TEST_TIME_BEFORE, flat, is_test_time
+
+# The methods whose test-time controller reads the controller settings
+# (srlab/methods/self_replay.py; the baselines and the oracle read none of them).
+CONTROLLER_METHOD = "self_replay"
+# The head of a run that recorded none (summary's: runs from before the head group).
+OLD_HEAD = "velocity"
+
+
+def _controller_keys(config: dict) -> dict:
+    return {k: v for k, v in flat(config).items()
+            if k.startswith(("network.", "head.")) and is_test_time(k)}
+
+
+@functools.lru_cache(maxsize=None)
+def present_defaults(head: str) -> dict:
+    """The controller settings the present checkout composes for a run of ``head`` (a
+    ``head`` option). Composed once per head in a process (about a second each): no task,
+    method, network or experiment option sets one of them, the head's YAML sets
+    ``head.reached_threshold`` (pose_log's 0.9). A head this checkout lacks: the network's
+    settings only (its threshold's default is not known)."""
+    from hydra.errors import HydraException
+
+    from srlab.config import compose_config
+
+    try:
+        cfg, groups = compose_config([f"head={head}"]), ("network.", "head.")
+    except HydraException:
+        cfg, groups = compose_config([]), ("network.",)
+    return {k: v for k, v in _controller_keys(OmegaConf.to_container(cfg, resolve=True)).items()
+            if k.startswith(groups)}
+
+
+def _command_values(overrides) -> dict:
+    """``key=value`` overrides of a command as Hydra types their values (the last one wins)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    parser, out = OverridesParser.create(), {}
+    for text in overrides or []:
+        try:
+            override = parser.parse_override(text)
+        except Exception:  # (a value Hydra would have refused: that command did not run)
+            continue
+        if not override.is_delete():
+            out[override.key_or_group] = override.value()
+    return out
+
+
+def controller_settings(record: dict, run: dict | None = None) -> dict:
+    """The controller settings (``network.*``, ``head.*`` test-time keys; key -> value) that
+    evaluation ``record`` of ``run`` (its results.json) ran with, for every key the present
+    checkout has. Each from the record's ``test_time_config``; a key it lacks (one that was
+    not a test-time key yet, or records from before there was one) from the evaluation's
+    command (a key not yet test-time could be set on a run that had not recorded it), else
+    the run's recorded config, else :data:`TEST_TIME_BEFORE` where the run recorded a config
+    without it; else the key was added with the default that runs had."""
+    run = run or {}
+    given = record.get("test_time_config") or {}
+    command = _command_values(record.get("command_overrides"))
+    made = run.get("config")
+    made_keys = _controller_keys(made or {})
+    out = {}
+    for key, default in present_defaults(run.get("head") or OLD_HEAD).items():
+        if key in given:
+            value = given[key]
+        elif key in command:
+            value = command[key]
+        elif key in made_keys:
+            value = made_keys[key]
+        elif made is not None:
+            value = TEST_TIME_BEFORE.get(key, default)
+        else:  # (a run that recorded no config: nothing is known, nothing is named)
+            value = default
+        if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)  # (15 on a command line is the 15.0 a config records)
+        out[key] = value
+    return out
+
+
+def controller_changes(record: dict, run: dict | None = None) -> dict:
+    """The controller settings of ``record`` (:func:`controller_settings`) whose value is not
+    the present default; none for an evaluation of a method that has no such controller."""
+    method = record.get("method") or (run or {}).get("method") or CONTROLLER_METHOD
+    if record.get("kind") == "oracle" or not method.startswith(CONTROLLER_METHOD):
+        return {}
+    defaults = present_defaults((run or {}).get("head") or OLD_HEAD)
+    return {k: v for k, v in controller_settings(record, run).items() if v != defaults[k]}
+
+
+def evaluation_label(record: dict, run: dict | None = None) -> str:
+    """What evaluation ``record`` of ``run`` (its results.json; None: a record alone, nothing
+    recorded but the record) changed from a clean one at the present defaults: perturbations,
+    controller settings, oracle parts, interaction; ``-`` for none."""
+    p = record.get("perturbations") or {}
+    parts = []
+    if p.get("distractors"):
+        parts.append(f"distractors={p['distractors']}")
+    if p.get("lighting_moved"):
+        parts.append("lighting moved")
+    if p.get("disturbance"):
+        parts.append("disturbance")
+    parts += [f"{k}={v}" for k, v in sorted(controller_changes(record, run).items())]
+    if record.get("oracle_parts"):
+        parts.append("oracle=" + "+".join(record["oracle_parts"]))
+    if (record.get("interaction") or {}).get("kind", "replay") != "replay":
+        parts.append(f"interaction={record['interaction']['kind']}")
+    return ", ".join(parts) or "-"
