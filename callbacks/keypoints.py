@@ -32,7 +32,9 @@ class KeypointFigure(L.Callback):
     def on_validation_epoch_end(self, trainer, pl_module) -> None:
         epoch = trainer.current_epoch
         last = trainer.max_epochs is not None and epoch == trainer.max_epochs - 1
-        if trainer.sanity_checking or not (epoch % self.every == 0 or last):
+        # (on several devices one process draws: each would write the same files)
+        if trainer.sanity_checking or not trainer.is_global_zero \
+                or not (epoch % self.every == 0 or last):
             return
         images = self._images(trainer)
         if images is None:

@@ -38,6 +38,14 @@ phase: all
 # directory (the collection's settings must match this run's). null: collect our own.
 data_from: null
 
+# Where the networks train (Lightning's Trainer arguments): accelerator auto | cpu | gpu;
+# devices > 1 with strategy ddp_spawn: a process per device, each on budget.batch_size / devices
+# frames of every step (srlab/config/run.py: TrainerConfig).
+trainer:
+  accelerator: auto
+  devices: 1
+  strategy: auto
+
 eval:
   episodes: ${budget.eval_episodes}
   # Test configurations are drawn from this seed, in a stream disjoint from the demo's.

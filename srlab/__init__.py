@@ -12,4 +12,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 # is theirs to change and says nothing to a user of srlab.
 warnings.filterwarnings("ignore", message=r".*isinstance\(treespec, LeafSpec\)` is deprecated")
 
+# On several devices (trainer.devices) every process validates on all the validation frames
+# (srlab/learning/datamodule.py), so Lightning's advice to average them over the processes is moot.
+warnings.filterwarnings("ignore", message=r"It is recommended to use `self.log\('val/")
+
 __version__ = "0.1.0"

@@ -17,6 +17,7 @@ from srlab.config.network import HeadConfig, NetworkConfig, PoseHeadConfig
 from srlab.config.robot import RobotConfig
 from srlab.config.run import (
     BudgetConfig, Config, EvalConfig, LabelConfig, LightingConfig, LoggerConfig,
+    TrainerConfig,
 )
 from srlab.config.task import PlacementConfig, TaskConfig
 
@@ -26,6 +27,6 @@ __all__ = [
     "ConfigError", "DDPGfDConfig", "EvalConfig", "FlowControlConfig", "HeadConfig", "LabelConfig",
     "LightingConfig", "LMPConfig", "LoggerConfig",
     "MethodConfig", "NetworkConfig", "PlacementConfig", "PoseHeadConfig", "RILConfig", "RobotConfig",
-    "ServoConfig", "SiftConfig", "TaskConfig",
+    "ServoConfig", "SiftConfig", "TaskConfig", "TrainerConfig",
     "check_known_keys", "compose_config", "group_options", "register_configs", "validate",
 ]

@@ -11,6 +11,11 @@ from omegaconf import MISSING
 from srlab.config.base import ORACLE_PARTS, PHASES, require
 
 INTERACTIONS = ("replay", "learned")
+ACCELERATORS = ("auto", "cpu", "gpu", "cuda", "mps")
+# Lightning's strategies srlab's fit can run under: one device, or one process per device
+# started by spawning (the fit alone). Lightning's ``ddp`` starts each further device by running
+# the command line again, here the whole run, demo and collection included, so it is refused.
+STRATEGIES = ("auto", "ddp_spawn")
 
 
 @dataclass
@@ -77,6 +82,31 @@ class LoggerConfig:
     _target_: Optional[str] = None
     name: str = MISSING
     kwargs: Dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class TrainerConfig:
+    """Where the networks train: the Lightning Trainer's arguments of the same names, for every
+    method trained through Lightning (srlab/learning/train.py: resumable_fit).
+
+    ``devices`` > 1 runs the fit in one process per device (``strategy: ddp_spawn``; on CPUs
+    with the gloo backend). ``budget.batch_size`` stays the batch of one optimiser step: each
+    device takes ``budget.batch_size / devices`` of it, and the gradients are averaged.
+    """
+
+    accelerator: str = "auto"
+    devices: int = 1
+    strategy: str = "auto"
+
+    def __post_init__(self) -> None:
+        require(self.accelerator in ACCELERATORS, "trainer.accelerator",
+                f"one of {', '.join(ACCELERATORS)}, got {self.accelerator!r}")
+        require(self.devices >= 1, "trainer.devices", f"must be >= 1, got {self.devices}")
+        require(self.strategy in STRATEGIES, "trainer.strategy",
+                f"one of {', '.join(STRATEGIES)}, got {self.strategy!r} (ddp would run the whole "
+                "command again per device)")
+        require(self.devices == 1 or self.strategy == "ddp_spawn", "trainer.strategy",
+                f"trainer.devices={self.devices} needs trainer.strategy=ddp_spawn")
 
 
 @dataclass
@@ -158,6 +188,7 @@ class Config:
     head: Any = MISSING
     logger: Any = MISSING
     labels: LabelConfig = field(default_factory=LabelConfig)
+    trainer: TrainerConfig = field(default_factory=TrainerConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
 
     def __post_init__(self) -> None:
@@ -166,6 +197,13 @@ class Config:
         if hasattr(self.network, "yaw_prior") and hasattr(self.head, "name"):
             require("half_turn" not in self.network.yaw_prior or self.head.name != "velocity",
                     "network.yaw_prior", "half_turn needs a pose head (head=pose_log or pose)")
+        if self.trainer.devices > 1:
+            method = getattr(self.method, "name", "self_replay")
+            require(method == "self_replay", "trainer.devices",
+                    f"method={method} trains on one device; several are for method=self_replay")
+            batch = getattr(self.budget, "batch_size", self.trainer.devices)
+            require(batch % self.trainer.devices == 0, "trainer.devices",
+                    f"must divide budget.batch_size ({batch}): each device takes an equal share")
         if self.data_from is not None:
             # (absolute, so that the run's record names it the same from any directory)
             self.data_from = str(Path(self.data_from).expanduser().resolve())

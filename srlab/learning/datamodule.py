@@ -230,19 +230,26 @@ class FrameDataset(Dataset):
 class EpochShuffle(Sampler):
     """A fresh permutation of ``dataset`` per epoch, from ``(seed, epoch)`` alone; it tells the
     dataset the epoch too, for its augmentation. Lightning calls :meth:`set_epoch` before
-    every epoch, a resumed fit included."""
+    every epoch, a resumed fit included.
 
-    def __init__(self, dataset: FrameDataset, seed: int):
+    Process ``rank`` of ``world`` (several devices) takes the permutation's places ``rank``,
+    ``rank + world``, ...: with a batch of ``batch_size / world`` each, the processes' batches
+    of a step together are one process's batch of that step (the last ``len % world`` places,
+    inside a batch dropped anyway, are left out so that all take as many)."""
+
+    def __init__(self, dataset: FrameDataset, seed: int, rank: int = 0, world: int = 1):
         self.dataset, self.seed, self.epoch = dataset, seed, 0
+        self.rank, self.world = rank, world
 
     def set_epoch(self, epoch: int) -> None:
         self.epoch = self.dataset.epoch = int(epoch)
 
     def __len__(self) -> int:
-        return len(self.dataset)
+        return len(self.dataset) // self.world
 
     def __iter__(self):
-        return iter(generator(self.seed, TRAIN, 2, self.epoch).permutation(len(self.dataset)).tolist())
+        order = generator(self.seed, TRAIN, 2, self.epoch).permutation(len(self.dataset))
+        return iter(order[:len(self) * self.world][self.rank::self.world].tolist())
 
 
 class SplitDataModule(L.LightningDataModule):
@@ -256,9 +263,13 @@ class SplitDataModule(L.LightningDataModule):
     seed: int
 
     def train_dataloader(self) -> DataLoader:
-        return DataLoader(self.train_set, batch_size=self.batch_size,
-                          sampler=EpochShuffle(self.train_set, self.seed),
-                          drop_last=len(self.train_set) > self.batch_size)
+        # (on several devices, this process's share: srlab.learning.train.resumable_fit leaves
+        # the samplers to srlab; every process validates on all the validation frames)
+        trainer = self.trainer
+        sampler = EpochShuffle(self.train_set, self.seed, *((trainer.global_rank,
+                               trainer.world_size) if trainer is not None else (0, 1)))
+        return DataLoader(self.train_set, batch_size=self.batch_size, sampler=sampler,
+                          drop_last=len(sampler) > self.batch_size)
 
     def val_dataloader(self) -> DataLoader:
         return DataLoader(self.val_set, batch_size=4 * self.batch_size)

@@ -303,9 +303,9 @@ class SelfReplayModule(L.LightningModule):
     def training_step(self, batch: dict, batch_idx: int) -> torch.Tensor:
         losses = self.losses(batch)
         batch_size = batch["stage"].shape[0]
-        for name, value in losses.items():
+        for name, value in losses.items():  # (sync_dist: on several devices, the whole batch's)
             self.log(f"train/{name}", value, on_step=True, on_epoch=True,
-                     prog_bar=name == "loss", batch_size=batch_size)
+                     prog_bar=name == "loss", batch_size=batch_size, sync_dist=True)
         return losses["loss"]
 
     def validation_step(self, batch: dict, batch_idx: int) -> None:

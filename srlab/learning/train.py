@@ -26,7 +26,7 @@ from lightning.pytorch.callbacks import EMAWeightAveraging, ModelCheckpoint
 
 from callbacks.keypoints import KeypointFigure
 from callbacks.tolerance_stop import StopWithinTolerance
-from srlab.config import Config
+from srlab.config import Config, TrainerConfig
 from srlab.learning.datamodule import Augmentation, SelfReplayDataModule
 from srlab.learning.labels import velocity_limits
 
@@ -118,22 +118,68 @@ def load_checkpoint(module_class, run_dir: Path):
     return module.eval()
 
 
+def per_device_batch(cfg: Config) -> int:
+    """Frames each device takes of a step's ``budget.batch_size`` (``trainer.devices`` divides
+    it, checked at compose time): the gradients averaged over the devices are then those of the
+    whole batch, as on one device."""
+    return cfg.budget.batch_size // cfg.trainer.devices
+
+
+class _SpawnedFitState(L.Callback):
+    """Rank 0's trainer state at the end of a fit spawned onto several processes, saved for the
+    process that spawned them: Lightning hands that one only the weights and the last metrics,
+    not the epochs run nor the callbacks' states (a stop, the kept epoch)."""
+
+    def __init__(self, path: Path):
+        self.path = path
+
+    def on_fit_end(self, trainer, pl_module) -> None:
+        trainer.save_checkpoint(self.path)  # (every rank calls it; rank 0 writes)
+
+    def restore(self, trainer: L.Trainer) -> None:
+        state = torch.load(self.path, map_location="cpu", weights_only=False)
+        trainer.fit_loop.load_state_dict(state["loops"]["fit_loop"])
+        for callback in trainer.callbacks:
+            if callback.state_key in state.get("callbacks", {}):
+                callback.load_state_dict(state["callbacks"][callback.state_key])
+        self.path.unlink()
+
+
 def resumable_fit(epochs: int, run_dir: Path, module: L.LightningModule, datamodule,
-                  logger=None, callbacks=(), **trainer_kwargs) -> tuple[L.Trainer, float]:
+                  logger=None, callbacks=(), trainer_cfg: TrainerConfig | None = None,
+                  **trainer_kwargs) -> tuple[L.Trainer, float]:
     """``epochs`` of ``module`` on ``datamodule`` by a Lightning Trainer that keeps
     ``run_dir/checkpoints/last.ckpt`` after every epoch and resumes from it when it exists;
-    a Ctrl-C anywhere raises KeyboardInterrupt. Returns the trainer and the fit's seconds."""
+    a Ctrl-C anywhere raises KeyboardInterrupt. ``trainer_cfg`` (the run's ``trainer`` keys;
+    None: one device) says where it trains; with ``ddp_spawn`` the fit runs in spawned
+    processes and this process's trainer is brought up to date afterwards. Returns the trainer
+    and the fit's seconds."""
+    trainer_cfg = trainer_cfg or TrainerConfig()
     resume = run_dir / RESUME_FILE
     # One file, last.ckpt, replaced after every epoch: enough to resume, and one copy on disk.
     checkpoint = ModelCheckpoint(dirpath=resume.parent, filename=resume.stem, save_top_k=1,
                                  enable_version_counter=False, every_n_epochs=1)
-    trainer = L.Trainer(
-        max_epochs=epochs, logger=logger if logger is not None else False,
-        callbacks=[checkpoint, *callbacks],
-        deterministic=True, accelerator="auto", devices=1, default_root_dir=str(run_dir),
-        log_every_n_steps=10, enable_model_summary=False, num_sanity_val_steps=0,
+    spawned = _SpawnedFitState(resume.parent / "spawned_fit.ckpt") \
+        if trainer_cfg.strategy == "ddp_spawn" else None
+    trainer = L.Trainer(**{
+        "max_epochs": epochs, "logger": logger if logger is not None else False,
+        "callbacks": [checkpoint, *callbacks, *([spawned] if spawned else [])],
+        "deterministic": True, "accelerator": trainer_cfg.accelerator,
+        "devices": trainer_cfg.devices, "strategy": trainer_cfg.strategy,
+        "default_root_dir": str(run_dir), "log_every_n_steps": 10,
+        "enable_model_summary": False, "num_sanity_val_steps": 0,
+        # srlab's samplers take each process's share themselves, in the one-device order
+        # (srlab.learning.datamodule.EpochShuffle); Lightning's would shuffle it again.
+        "use_distributed_sampler": False,
         # A bar on a terminal; in a log file its redraws would be thousands of lines.
-        enable_progress_bar=sys.stderr.isatty(), **trainer_kwargs)
+        "enable_progress_bar": sys.stderr.isatty(), **trainer_kwargs})
+    if spawned is not None:
+        # (the spawned processes load the data for themselves; this one reports on it too)
+        datamodule.setup("fit")
+        if logger is not None:
+            # Made here, so that the processes log to this one's run (a CSV version, a wandb
+            # run), which the evaluation goes on logging to.
+            _ = logger.experiment
     if resume.exists():
         check_checkpoint(resume)
         log.info("training resumes from %s", resume)
@@ -151,6 +197,8 @@ def resumable_fit(epochs: int, run_dir: Path, module: L.LightningModule, datamod
         # A Ctrl-C that landed in a finaliser is printed and swallowed by Python, and the fit
         # went on; it was still asked for, so the networks are not written.
         raise KeyboardInterrupt
+    if spawned is not None:
+        spawned.restore(trainer)
     return trainer, time.perf_counter() - start
 
 
@@ -160,7 +208,7 @@ def train(cfg: Config, run_dir: Path, num_stages: int, logger=None) -> dict:
     datamodule = SelfReplayDataModule(
         run_dir / "dataset", cfg.labels,
         velocity_limits(cfg.robot.max_linear_speed, cfg.robot.max_yaw_rate),
-        (cfg.task.reached_position, cfg.task.reached_yaw_deg), cfg.budget.batch_size, cfg.seed,
+        (cfg.task.reached_position, cfg.task.reached_yaw_deg), per_device_batch(cfg), cfg.seed,
         cfg.network.val_fraction, Augmentation.of(cfg.network))
     module = build_module(cfg, num_stages)
     callbacks = [KeypointFigure(run_dir / "figures")]
@@ -178,7 +226,7 @@ def train(cfg: Config, run_dir: Path, num_stages: int, logger=None) -> dict:
                                    cfg.budget.stop_within_tolerance, cfg.budget.stop_patience)
         callbacks.append(stop)
     trainer, seconds = resumable_fit(cfg.budget.epochs, run_dir, module, datamodule, logger,
-                                     callbacks)
+                                     callbacks, cfg.trainer)
     chosen = {"epoch": trainer.current_epoch - 1, "rule": cfg.network.select}
     if selector is not None and selector.best_model_path:
         # (no validation frames near a bottleneck, no such epoch: the last is kept)

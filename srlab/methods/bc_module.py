@@ -25,6 +25,7 @@ import torch
 import torch.nn.functional as F
 from torch.utils.data import Dataset
 
+from srlab.config import TrainerConfig
 from srlab.learning.datamodule import SplitDataModule
 from srlab.learning.labels import velocity_limits
 from srlab.learning.optim import adam_with_schedule
@@ -224,8 +225,10 @@ def fit_on_demos(cfg, run_dir: Path, data, build: Callable[[], DemoPolicyModule]
     from which an interrupted fit resumes); returns the training facts for results.json."""
     L.seed_everything(cfg.seed if seed is None else seed, workers=True, verbose=False)
     module = build()
-    # (no demo held out, as with BC-1: nothing to validate on)
+    # (no demo held out, as with BC-1: nothing to validate on). One device: a few demos' nets,
+    # and only Self-Replay's fit is checked on several (trainer.devices is refused for BC).
     trainer, seconds = resumable_fit(cfg.budget.epochs, run_dir, module, data, logger,
+                                     trainer_cfg=TrainerConfig(cfg.trainer.accelerator),
                                      limit_val_batches=1.0 if len(data.val_set) else 0)
     save_policy(trainer, run_dir)
     log.info("trained %d epochs on %d frames of %d demos (%s) in %.0f s", cfg.budget.epochs,

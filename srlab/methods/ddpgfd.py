@@ -329,7 +329,7 @@ def fit(cfg, task, run_dir: Path, logger=None, callbacks=()) -> dict:
         # (DDPGfD's epochs are its exploration's, not budget.epochs)
         trainer, seconds = resumable_fit(epochs, run_dir, module,
                                          ExplorationData(explorer, m.epoch_steps), logger,
-                                         callbacks)
+                                         callbacks, cfg.trainer)
         module.explorer = None  # (policy.ckpt: the networks alone)
         save_policy(trainer, run_dir)
         explorer.finish()
