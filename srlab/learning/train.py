@@ -165,7 +165,10 @@ def resumable_fit(epochs: int, run_dir: Path, module: L.LightningModule, datamod
         "max_epochs": epochs, "logger": logger if logger is not None else False,
         "callbacks": [checkpoint, *callbacks, *([spawned] if spawned else [])],
         "deterministic": True, "accelerator": trainer_cfg.accelerator,
-        "devices": trainer_cfg.devices, "strategy": trainer_cfg.strategy,
+        "devices": trainer_cfg.devices,
+        # (a stage without frames in one process's share of a batch leaves that stage's nets
+        # without gradients there: DDP must look for such parameters every step)
+        "strategy": "ddp_spawn_find_unused_parameters_true" if spawned else trainer_cfg.strategy,
         "default_root_dir": str(run_dir), "log_every_n_steps": 10,
         "enable_model_summary": False, "num_sanity_val_steps": 0,
         # srlab's samplers take each process's share themselves, in the one-device order

@@ -18,15 +18,23 @@ FRAMES, FEATURES, BATCH, EPOCHS = 64, 8, 16, 3  # 4 steps an epoch, 12 in all
 
 class Regression(L.LightningModule):
     """A linear fit by plain SGD: nothing random in a step, a loss that is a plain mean, so
-    that half-batch means averaged over two processes are the whole batch's."""
+    that half-batch means averaged over two processes are the whole batch's. A second layer
+    serves only the frames flagged rare, as a stage's nets serve only its frames: a process
+    whose share has none of them leaves it without a gradient (DDP then fails unless it looks
+    for unused parameters, as resumable_fit has it do)."""
 
     def __init__(self):
         super().__init__()
-        self.net = torch.nn.Linear(FEATURES, 1)
+        self.net, self.rare = torch.nn.Linear(FEATURES, 1), torch.nn.Linear(FEATURES, 1)
+
+    def forward(self, x, rare):
+        out = self.net(x)
+        index = torch.nonzero(rare).flatten()
+        return out.index_add(0, index, self.rare(x[index])) if len(index) else out
 
     def training_step(self, batch, batch_idx):
-        x, y = batch
-        loss = torch.nn.functional.mse_loss(self.net(x), y)
+        x, y, rare = batch
+        loss = torch.nn.functional.mse_loss(self(x, rare), y)
         # (sync_dist: the mean over the processes, that is over the whole batch)
         self.log("train/loss", loss, on_step=True, on_epoch=False, sync_dist=True,
                  batch_size=len(x))
@@ -34,8 +42,8 @@ class Regression(L.LightningModule):
 
     def validation_step(self, batch, batch_idx):
         # (every process validates on all the validation frames: the same number on each)
-        x, y = batch
-        self.log("val/loss", torch.nn.functional.mse_loss(self.net(x), y), batch_size=len(x))
+        x, y, rare = batch
+        self.log("val/loss", torch.nn.functional.mse_loss(self(x, rare), y), batch_size=len(x))
 
     def configure_optimizers(self):
         return torch.optim.SGD(self.parameters(), lr=0.05)
@@ -53,9 +61,12 @@ class Frames(SplitDataModule):
         super().__init__()
         self.batch_size, self.seed = batch_size, 0
         g = torch.Generator().manual_seed(0)
-        x = torch.randn(FRAMES + 2, FEATURES, generator=g)
-        y = x @ torch.randn(FEATURES, 1, generator=g) + 0.1 * torch.randn(FRAMES + 2, 1, generator=g)
-        self.train_set, self.val_set = Epoched(x[:FRAMES], y[:FRAMES]), Epoched(x[FRAMES:], y[FRAMES:])
+        n = FRAMES + 2
+        x = torch.randn(n, FEATURES, generator=g)
+        y = x @ torch.randn(FEATURES, 1, generator=g) + 0.1 * torch.randn(n, 1, generator=g)
+        rare = torch.arange(n) % 16 == 0  # (about one batch in two has one)
+        self.train_set = Epoched(x[:FRAMES], y[:FRAMES], rare[:FRAMES])
+        self.val_set = Epoched(x[FRAMES:], y[FRAMES:], rare[FRAMES:])
 
 
 def _fit(run_dir, devices: int, per_device_batch: int):
