@@ -27,8 +27,9 @@ defaults:
   - _self_
   # (after _self_: an experiment's values replace the ones below)
   - experiment: null
-  # Multiruns (-m) run two jobs at a time, one per core of a laptop (n_jobs below).
-  - override hydra/launcher: joblib
+  # Multiruns (-m): local runs two jobs at a time, one per core of a laptop (joblib);
+  # slurm | slurm_gpu (submitit) | ray_local on a cluster (conf/hydra/launcher/).
+  - override hydra/launcher: local
 
 # Every random draw of a run derives from this seed, except the test set (eval.seed).
 seed: 0
@@ -70,9 +71,6 @@ hydra:
   sweep:
     dir: outputs/multirun/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}
-  launcher:
-    # Parallel jobs of a multirun; each then uses cpu_count / n_jobs torch threads.
-    n_jobs: 2
   callbacks:
     # summary.md and summary.csv across the jobs, in the sweep directory.
     multirun_summary:

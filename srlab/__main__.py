@@ -72,6 +72,8 @@ def check_group_choices(argv: list[str]) -> None:
         _fail(str(err).splitlines()[0])
     for o in overrides:
         group = o.key_or_group
+        if group == LAUNCHERS:
+            check_launcher(o.get_value_element_as_str())
         if group not in groups:
             continue
         values = list(o.sweep_string_iterator()) if o.is_sweep_override() else [o.get_value_element_as_str()]
@@ -79,6 +81,29 @@ def check_group_choices(argv: list[str]) -> None:
         for value in values:
             if value not in options:
                 _fail(f"{group}={value}: unknown {group}; valid: {', '.join(options)}")
+
+
+LAUNCHERS = "hydra/launcher"
+
+
+def check_launcher(name: str) -> None:
+    """``hydra/launcher=<name>`` names srlab's (conf/hydra/launcher/) or an installed plugin's
+    launcher, and the plugin an srlab one extends is installed: else one line."""
+    from hydra.core.config_store import ConfigStore
+    from hydra.core.plugins import Plugins
+    from omegaconf import OmegaConf
+
+    Plugins.instance()  # (registers the installed plugins' launchers)
+    installed = {n.removesuffix(".yaml") for n in ConfigStore.instance().list(LAUNCHERS)}
+    ours = set(group_options(LAUNCHERS))
+    if name not in installed | ours:
+        _fail(f"{LAUNCHERS}={name}: unknown launcher; valid: {', '.join(sorted(installed | ours))}")
+    base = name
+    while base in ours:  # (each of srlab's extends another: its first default)
+        path = CONF_DIR / LAUNCHERS / f"{base}.yaml"
+        base = OmegaConf.load(path).defaults[0]
+        if base not in installed | ours:
+            _fail(f"{LAUNCHERS}={name}: Hydra's '{base}' launcher is not installed (see {path})")
 
 
 RUN_KEYS = ("run=", "resume=")
@@ -152,12 +177,15 @@ def check_jobs_compose(argv: list[str]) -> None:
 
 
 def _share_cores(hydra_cfg) -> None:
-    """Jobs of a parallel multirun split the CPU cores instead of each taking them all."""
+    """Jobs of a parallel multirun on this machine (the local launcher's ``n_jobs``) split the
+    CPU cores instead of each taking them all, and none takes more threads than it was given
+    (OMP_NUM_THREADS). A cluster launcher's job has its own cores (``cpus_per_task``)."""
     n_jobs = (hydra_cfg.launcher or {}).get("n_jobs") if hydra_cfg.mode == RunMode.MULTIRUN else None
     if n_jobs and n_jobs > 1:
         import torch
 
-        torch.set_num_threads(max(1, (os.cpu_count() or 1) // n_jobs))
+        torch.set_num_threads(min(torch.get_num_threads(),
+                                  max(1, (os.cpu_count() or 1) // n_jobs)))
 
 
 def _only_hydra_files(run_dir: Path) -> bool:
