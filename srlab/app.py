@@ -378,3 +378,4 @@ def finish_logger(cfg: Config, logger) -> None:
             print(f"metrics: offline wandb run {wandb.run.dir.rsplit('/files', 1)[0]} "
                   "(upload with wandb sync <that folder>)")
             wandb.finish()
+        wandb.teardown()  # (the run's own wandb service ends with it: make_logger)

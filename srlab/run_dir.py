@@ -8,9 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from omegaconf import OmegaConf
-
-from srlab.config import Config
+from srlab.config import Config, config_dict  # (srlab.app takes config_dict from here)
 from srlab.config.test_time import flat, is_test_time, under
 from srlab.demonstration.demo import Demo
 from srlab.evaluation.results import RecordError, read_results
@@ -46,10 +44,6 @@ def recorded_config(record: dict) -> dict:
     """A results record's config, flat, with moved classes under their present paths."""
     old = flat(record.get("config") or {})
     return {k: MOVED_TARGETS.get(v, v) if k.endswith("_target_") else v for k, v in old.items()}
-
-
-def config_dict(cfg: Config) -> dict:
-    return OmegaConf.to_container(OmegaConf.structured(cfg))
 
 
 def check_fits_run(cfg: Config, record: dict, run_dir: Path) -> None:

@@ -7,8 +7,9 @@ from srlab.config.base import (
 )
 from srlab.config.collector import ActiveCollectorConfig, CollectorConfig
 from srlab.config.compose import (
-    check_known_keys, compose_config, group_options, register_configs, validate,
+    check_known_keys, compose_config, config_dict, group_options, register_configs, validate,
 )
+from srlab.config.test_time import flat
 from srlab.config.method import (
     BCConfig, DDPGfDConfig, FlowControlConfig, LMPConfig, MethodConfig, RILConfig, ServoConfig,
     SiftConfig,
@@ -28,5 +29,6 @@ __all__ = [
     "LightingConfig", "LMPConfig", "LoggerConfig",
     "MethodConfig", "NetworkConfig", "PlacementConfig", "PoseHeadConfig", "RILConfig", "RobotConfig",
     "ServoConfig", "SiftConfig", "TaskConfig", "TrainerConfig",
-    "check_known_keys", "compose_config", "group_options", "register_configs", "validate",
+    "check_known_keys", "compose_config", "config_dict", "flat", "group_options",
+    "register_configs", "validate",
 ]

@@ -75,6 +75,11 @@ def validate(cfg: DictConfig) -> Config:
     return OmegaConf.to_object(cfg)
 
 
+def config_dict(cfg: Config) -> dict:
+    """The typed config as nested plain dicts and lists."""
+    return OmegaConf.to_container(OmegaConf.structured(cfg))
+
+
 def group_options(group: str) -> list[str]:
     """The selectable options of a config group (its YAML files)."""
     return sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml"))

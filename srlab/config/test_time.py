@@ -18,6 +18,7 @@ TEST_TIME_BEFORE = {"network.yaw_prior": "none"}
 
 
 def flat(value, prefix: str = "") -> dict:
+    """Nested dicts as one dict of dotted keys (``{"task": {"name": "cup"}}``: ``task.name``)."""
     if isinstance(value, dict):
         out = {}
         for k, v in value.items():

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import os
 import shutil
 import signal
 import sys
@@ -23,10 +24,11 @@ import lightning as L
 import torch
 from hydra.utils import get_class
 from lightning.pytorch.callbacks import EMAWeightAveraging, ModelCheckpoint
+from omegaconf import OmegaConf
 
 from callbacks.keypoints import KeypointFigure
 from callbacks.tolerance_stop import StopWithinTolerance
-from srlab.config import Config, TrainerConfig
+from srlab.config import Config, TrainerConfig, config_dict, flat
 from srlab.learning.datamodule import Augmentation, SelfReplayDataModule
 from srlab.learning.labels import velocity_limits
 
@@ -50,20 +52,50 @@ def check_checkpoint(path: Path) -> None:
         raise CheckpointError(f"{path}: corrupt checkpoint (not a complete torch file)")
 
 
+def sweep_group(run_dir: Path) -> str | None:
+    """The name shared by the jobs of one multirun: the experiment, if any, and the sweep
+    directory's name (``self_replay_table-2026-12-17_10-00-00``); None for a run of its own.
+    Read from the ``multirun.yaml`` Hydra writes above the job directories before they start,
+    so a later command on a job (a resume, another evaluation) names the same sweep."""
+    multirun = run_dir.resolve().parent / "multirun.yaml"
+    if not multirun.is_file():
+        return None
+    experiment = OmegaConf.load(multirun).hydra.runtime.choices.get("experiment")
+    return "-".join(str(p) for p in (experiment, multirun.parent.name) if p not in (None, "null"))
+
+
 def make_logger(cfg: Config, run_dir: Path):
-    """The configured Lightning logger writing under ``run_dir``, or None."""
+    """The configured Lightning logger writing under ``run_dir``, or None. It is given the
+    run's whole config, flattened (``task.name``, ``method.name``, ``seed``, ...); a wandb run
+    of a multirun also joins the sweep's group (:func:`sweep_group`), its job type the method
+    and its tags the task, method, collector and budget, for the dashboard's grouping."""
     if cfg.logger._target_ is None:
         return None
     kwargs = dict(cfg.logger.kwargs)
     if cfg.logger.name == "wandb":
         import wandb
 
+        # wandb-core, the service a process's runs go through, logs to <cache>/wandb/logs/
+        # core-debug-<second it started>.log (and its run folder links to that file): with the
+        # user's cache, jobs starting in the same second would write the same file, and a job
+        # after another in the same process would go on in the first's. Each run gets a
+        # service and a cache of its own.
+        wandb.teardown()
+        os.environ["WANDB_CACHE_DIR"] = str(run_dir.resolve() / "wandb" / "cache")
         # wandb's own console lines (a deprecation notice, a run summary after the results
         # table) say nothing offline; srlab prints where the run is (srlab.app.finish_logger).
         wandb.setup(wandb.Settings(silent=True,
                                    mode="offline" if kwargs.get("offline") else "online"))
         kwargs.setdefault("name", f"{cfg.task.name}-{cfg.collector.name}-s{cfg.seed}")
-    return get_class(cfg.logger._target_)(save_dir=str(run_dir), **kwargs)
+        group = sweep_group(run_dir)
+        if group is not None:
+            kwargs.setdefault("group", group)
+        kwargs.setdefault("job_type", cfg.method.name)
+        kwargs.setdefault("tags", [f"{key}={getattr(cfg, key).name}"
+                                   for key in ("task", "method", "collector", "budget")])
+    logger = get_class(cfg.logger._target_)(save_dir=str(run_dir), **kwargs)
+    logger.log_hyperparams(flat(config_dict(cfg)))
+    return logger
 
 
 def network_class(cfg: Config):
