@@ -9,10 +9,12 @@ defaults:
   - submitit_slurm
   - _self_
 
-# The default main job took 499 s on 2 cores, insert (no early stop) 1736 s: 4 hours leave
-# room for slow nodes; a run stopped by the limit finishes with python -m srlab resume=<job dir>.
+# The default main job (cup) took 499 s on 2 cores, 1736 s when it trains all 48 epochs (a task
+# that never stops early, as insert): 4 hours leave room for slow nodes; a run stopped by the
+# limit finishes with python -m srlab resume=<job dir>.
 timeout_min: 240
 cpus_per_task: 8
+# Not measured: two default jobs ran side by side on a 24 GiB VM.
 mem_gb: 16
 # Jobs of one sweep running at once.
 array_parallelism: 64
