@@ -52,7 +52,8 @@ def joblib_sweep(tmp_path_factory):
 def test_a_submitit_sweep_gives_the_joblib_runs_and_summary(joblib_sweep, tmp_path):
     sweep_dir = _sweep(tmp_path, "logger=none", "hydra/launcher=submitit_local")
     _same_runs(sweep_dir, joblib_sweep)
-    job_folders = sorted((sweep_dir / ".submitit").iterdir())
+    # (beside them submitit leaves its folder template, "%j", empty)
+    job_folders = [f for f in (sweep_dir / ".submitit").iterdir() if any(f.iterdir())]
     assert len(job_folders) == len(JOBS)
     for folder in job_folders:  # (each job's submitit files named by its own id)
         assert all(f.name.startswith(folder.name) for f in folder.iterdir()), folder
