@@ -12,5 +12,6 @@ ray:
     include_dashboard: false
   remote:
     num_cpus: 1
-    # A new process per job, as joblib's: nothing carried over between runs.
+    # A fresh process per job: nothing carried over from one run to the next (a torch thread
+    # count, a wandb service, GPU memory).
     max_calls: 1
