@@ -25,12 +25,17 @@ ONE_JOB = {
     "bc_table": ("task=cup", "method=ril", "method.demos=1", "seed=0"),
     "ril_stack_stages": ("task.stages=1", "method.demos=1", "seed=0"),
     "ddpgfd_table": ("task=cup", "seed=0"),
+    "interaction_table": ("task=cup", "eval.interaction=learned", "seed=0"),
+    "disturbance": ("task=cup", "seed=0"),
+    "frames_curve": ("task=cup", "collector=random", "budget.trajectories_per_stage=2", "seed=0"),
+    "efficiency": ("task=cup", "method=lmp", "method.demos=1", "seed=0"),
 }
 # What each experiment itself sets, beyond the defaults (checked in its smoke job's record).
 SETS = {"self_replay_table": {}, "stack_stages": {"task.name": "stack"},
         "oracle_check": {"phase": "oracle", "method": "oracle"}, "perturbations": {},
         "servo_table": {}, "bc_table": {}, "ril_stack_stages": {"task.name": "stack"},
-        "ddpgfd_table": {"method": "ddpgfd"}}
+        "ddpgfd_table": {"method": "ddpgfd"}, "interaction_table": {},
+        "disturbance": {"eval.disturbance": True}, "frames_curve": {}, "efficiency": {}}
 
 
 def _sweep(name: str) -> dict[str, list[str]]:
