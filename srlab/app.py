@@ -23,7 +23,9 @@ from pathlib import Path
 
 from tqdm.auto import tqdm
 
-from srlab.config import Config, ConfigError, NetworkConfig, compose_config, validate
+from srlab.config import (
+    Config, ConfigError, NetworkConfig, compose_config, config_dict, validate,
+)
 from srlab.config.test_time import TEST_TIME_BEFORE, flat, is_test_time
 from srlab.demonstration.demo import Demo
 from srlab.demonstration.operator import DemoFailed, ScriptedOperator
@@ -38,8 +40,8 @@ from srlab.evaluation.results import (
 from srlab.learning.train import POLICY_FILE, load_policy, make_logger
 from srlab.methods.method import Method, make_method
 from srlab.run_dir import (
-    DATA_FACTS, DEMO_FILE, check_fits_run, check_inputs, config_dict, data_source,
-    load_demo, recorded_config,
+    DATA_FACTS, DEMO_FILE, check_fits_run, check_inputs, data_source, load_demo,
+    recorded_config,
 )
 from srlab.seeding import demo_rng, seed_everything
 from srlab.sim.build import make_robot, make_task

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from srlab.config import Config, config_dict  # (srlab.app takes config_dict from here)
+from srlab.config import Config, config_dict
 from srlab.config.test_time import flat, is_test_time, under
 from srlab.demonstration.demo import Demo
 from srlab.evaluation.results import RecordError, read_results
