@@ -25,6 +25,7 @@ INTERACTION_DEMOS = 15
 # configuration from (seed, DDPGFD, 0, k), epoch e's minibatches from (seed, DDPGFD, 1, e) and
 # its exploration noise from (seed, DDPGFD, 2, e).
 DDPGFD = 16
+LIGHTS = 17  # sub-stream of COLLECT for collector.light_share's lights (stage, trajectory index)
 
 
 def generator(*key: int) -> np.random.Generator:

@@ -12,13 +12,14 @@ import numpy as np
 import pytest
 
 from srlab.collectors.collect import RandomCollector
+from srlab.config import ConfigError
 from srlab.data.dataset import TrajectoryStore
 from srlab.data.npzio import read_npz
 from srlab.demonstration.operator import ScriptedOperator
 from srlab.seeding import demo_rng
 from srlab.sim.geometry import relative, wrap_angle
 
-from conftest import run_srlab
+from conftest import run_srlab, typed_config
 
 PER_EPISODE_KEYS = {"test_config", "eval_seed", "success", "stages_completed", "steps",
                     "alignments", "end"}
@@ -290,12 +291,36 @@ def test_noisy_returns_wander_but_still_end_at_the_bottleneck(world, tmp_path):
     assert gap.max() < 0.002
 
 
+def test_lit_returns_are_recorded_under_lights_of_their_own_and_leave_the_scene_as_it_was(
+        world, tmp_path):
+    stores = {}
+    for name, share in (("scene", 0.0), ("lit", 1.0), ("lit again", 1.0)):
+        cfg, task, robot = world("task=cup", "collector=random", f"collector.light_share={share}")
+        demo = ScriptedOperator(task, robot).demonstrate(task.sample_placement(demo_rng(0)), 0)
+        before = [np.array(a) for a in (robot.model.light_dir, robot.model.light_diffuse,
+                                        robot.model.vis.headlight.diffuse)]
+        stores[name] = TrajectoryStore(tmp_path / name)
+        RandomCollector(cfg.collector, cfg.labels, task, robot, demo, stores[name], 3, 0).run()
+        after = (robot.model.light_dir, robot.model.light_diffuse, robot.model.vis.headlight.diffuse)
+        for b, a in zip(before, after):
+            np.testing.assert_array_equal(a, b)  # the scene's own light after every return
+    assert stores["lit"].fingerprint() == stores["lit again"].fingerprint()
+    scene, lit = stores["scene"].load(), stores["lit"].load()
+    np.testing.assert_array_equal(lit.poses, scene.poses)  # the same returns, other pictures
+    per_trajectory = [np.abs(lit.images[t].astype(int) - scene.images[t]).mean()
+                      for t in (lit.trajectories == k for k in np.unique(lit.trajectories))]
+    assert min(per_trajectory) > 2  # every return under a light of its own (of 255)
+    with pytest.raises(ConfigError, match="collector.light_brightness"):
+        typed_config("collector.light_brightness=[1.5,0.5]")
+
+
 def test_the_training_and_test_time_options_run_end_to_end_on_the_smoke_budget(tmp_path):
     """Reaching and training options away from their defaults, all at once: the run trains,
     evaluates and records them."""
     options = ("head=pose_log", "network.lr_schedule=cosine", "network.colour_jitter=0.3",
                "network.distractors=0.25", "network.reached_frames=2", "network.height=demo",
-               "collector=random", "collector.return_noise=0.5", "network.stage_downsample=1")
+               "collector=random", "collector.return_noise=0.5", "network.stage_downsample=1",
+               "collector.light_share=0.5", "network.replay_agree=back")
     result = run_srlab("budget=smoke", "logger=none", "eval.videos=0", *options,
                        f"hydra.run.dir={tmp_path}")
     assert result.returncode == 0, result.stderr[-2000:]
@@ -305,5 +330,5 @@ def test_the_training_and_test_time_options_run_end_to_end_on_the_smoke_budget(t
     composed = "".join(p.read_text() for p in (tmp_path / ".hydra").glob("*/config.yaml"))
     for key, value in (("colour_jitter", "0.3"), ("distractors", "0.25"), ("return_noise", "0.5"),
                        ("pose_transform", "log"), ("lr_schedule", "cosine"), ("height", "demo"),
-                       ("stage_downsample", "1")):
+                       ("stage_downsample", "1"), ("light_share", "0.5"), ("replay_agree", "back")):
         assert f"{key}: {value}" in composed, key

@@ -360,13 +360,14 @@ class ActiveCollector(RandomCollector):
             masks.append(self.segments(others))
 
         visited, at = [], []
-        for k in nearest_first(robot.pose(), poses):
-            if images and len(images) >= max_frames:
-                break
-            robot.move_to(poses[k], on_step=record)
-            record()
-            visited.append(k)
-            at.append(len(images) - 1)
+        with self.light(j, state["index"]):
+            for k in nearest_first(robot.pose(), poses):
+                if images and len(images) >= max_frames:
+                    break
+                robot.move_to(poses[k], on_step=record)
+                record()
+                visited.append(k)
+                at.append(len(images) - 1)
         images, recorded = np.array(images, dtype=np.uint8), np.array(recorded)
         masks = np.array(masks, dtype=np.uint8)
         k = state["index"]

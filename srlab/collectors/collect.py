@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 import math
+from contextlib import nullcontext
 
 import numpy as np
 
@@ -18,8 +19,9 @@ from srlab.data.dataset import DatasetError, TrajectoryStore, pack_segments
 from srlab.demonstration.demo import Demo, reconstruct_held
 from srlab.demonstration.oracle import oracle_stage
 from srlab.learning.labels import reach_velocity, relative_bottleneck, velocity_limits
-from srlab.seeding import COLLECT, REGRASP, RETURN_NOISE, generator
+from srlab.seeding import COLLECT, LIGHTS, REGRASP, RETURN_NOISE, generator
 from srlab.sim.geometry import compose, wrap_angle
+from srlab.sim.perturb import lighting, random_light
 from srlab.sim.robot import GRIPPER
 from srlab.sim.task import reversed_actions
 
@@ -193,12 +195,24 @@ class RandomCollector:
         returns what was recorded (images, poses, segmentations)."""
         bottleneck = self.bottleneck(stage)
         self.robot.move_to(start)
-        images, poses, masks = self.return_to_bottleneck(
-            bottleneck, float(self.demo.interaction_actions[stage][0][4]), others,
-            generator(self.seed, COLLECT, RETURN_NOISE, stage, index))
+        with self.light(stage, index):
+            images, poses, masks = self.return_to_bottleneck(
+                bottleneck, float(self.demo.interaction_actions[stage][0][4]), others,
+                generator(self.seed, COLLECT, RETURN_NOISE, stage, index))
         self.store.write(stage, index, images, poses, bottleneck, masks, meta)
         self.advance(stage)
         return images, poses, masks
+
+    def light(self, stage: int, index: int):
+        """The light trajectory ``index`` of ``stage`` is recorded under (a ``with`` context):
+        for ``collector.light_share`` of them a random key light (:func:`random_light`), from
+        the trajectory's own stream; else the scene's."""
+        cfg = self.cfg
+        rng = generator(self.seed, COLLECT, LIGHTS, stage, index)
+        if not cfg.light_share or rng.random() >= cfg.light_share:
+            return nullcontext()
+        return lighting(self.robot.model, **random_light(
+            rng, cfg.light_elevation_deg, cfg.light_brightness, cfg.light_headlight))
 
     def advance(self, stage: int) -> None:
         """One more trajectory file of ``stage`` on the progress bar, if there is one."""

@@ -2,8 +2,8 @@
 validating a config: ``from srlab.config import Config, compose_config, validate``."""
 
 from srlab.config.base import (
-    CONF_DIR, HEIGHT_SOURCES, ORACLE_PARTS, PHASES, REPO_ROOT, TABLE_HALF_EXTENTS, TASKS_DIR,
-    ConfigError,
+    CONF_DIR, HEIGHT_SOURCES, ORACLE_PARTS, PHASES, REPLAY_AGREE, REPO_ROOT, TABLE_HALF_EXTENTS,
+    TASKS_DIR, ConfigError,
 )
 from srlab.config.collector import ActiveCollectorConfig, CollectorConfig
 from srlab.config.compose import (
@@ -23,7 +23,8 @@ from srlab.config.run import (
 from srlab.config.task import PlacementConfig, TaskConfig
 
 __all__ = [
-    "CONF_DIR", "HEIGHT_SOURCES", "ORACLE_PARTS", "PHASES", "REPO_ROOT", "TABLE_HALF_EXTENTS",
+    "CONF_DIR", "HEIGHT_SOURCES", "ORACLE_PARTS", "PHASES", "REPLAY_AGREE", "REPO_ROOT",
+    "TABLE_HALF_EXTENTS",
     "TASKS_DIR", "ActiveCollectorConfig", "BCConfig", "BudgetConfig", "CollectorConfig", "Config",
     "ConfigError", "DDPGfDConfig", "EvalConfig", "FlowControlConfig", "HeadConfig", "LabelConfig",
     "LightingConfig", "LMPConfig", "LoggerConfig",

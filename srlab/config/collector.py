@@ -76,6 +76,15 @@ class CollectorConfig:
     # returns, the active one collects as many frames as those would hold. Set it to give both
     # collectors exactly the same data budget.
     frames_per_stage: Optional[int] = None
+    # This share of the returns recorded under a key light of their own (domain randomisation;
+    # srlab.sim.perturb.random_light): from any azimuth, at an elevation in light_elevation_deg,
+    # its diffuse scaled by a factor in light_brightness and the headlight by one in
+    # light_headlight, each uniform; the scene's own light again after the return. For a
+    # moved light at test time (eval.lighting). 0: every frame under the scene's light (the paper).
+    light_share: float = 0.0
+    light_elevation_deg: List[float] = field(default_factory=lambda: [25.0, 90.0])
+    light_brightness: List[float] = field(default_factory=lambda: [0.5, 1.8])
+    light_headlight: List[float] = field(default_factory=lambda: [0.4, 1.2])
 
     def __post_init__(self) -> None:
         require(len(self.xy_range) == 2 and all(r >= 0 for r in self.xy_range),
@@ -105,6 +114,12 @@ class CollectorConfig:
                  "must be in [0, 45]")
         require(self.frames_per_stage is None or self.frames_per_stage > 0,
                  "collector.frames_per_stage", "must be > 0 or null")
+        require(0 <= self.light_share <= 1, "collector.light_share", "must be in [0, 1]")
+        for key, low, high in (("light_elevation_deg", 0, 90), ("light_brightness", 0, 5),
+                               ("light_headlight", 0, 5)):
+            span = getattr(self, key)
+            require(len(span) == 2 and low <= span[0] <= span[1] <= high and span[1] > 0,
+                    f"collector.{key}", f"needs [low, high] with {low} <= low <= high <= {high}")
 
 
 @dataclass

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from srlab.config import HEIGHT_SOURCES
+from srlab.config import HEIGHT_SOURCES, REPLAY_AGREE
 from srlab.demonstration.demo import Demo
 from srlab.evaluation.policy import Act, Observation
 from srlab.sim.geometry import wrap_angle
@@ -84,7 +84,7 @@ class SelfReplayController(StagedReplay):
                  stage_gate: bool = False, reached_frames: int = 1, height: str = "learned",
                  back_steps: int = 1, yaw_centres: np.ndarray | None = None,
                  turn_first: bool = False, within: float = np.radians(15),
-                 half_turn: bool = False):
+                 half_turn: bool = False, replay_agree: str = "none"):
         """``agreement_distance`` (m): if set, r_j fires only while pi_j agrees the bottleneck
         is that close (its unsaturated command is gain * distance). ``reached_frames``: the
         replay starts only once r_j has said "reached" on that many control steps running,
@@ -95,9 +95,16 @@ class SelfReplayController(StagedReplay):
         gripper's height). ``back_steps``: see the module (1: the stage network alone, the
         paper). ``yaw_centres`` (S,) rad: the yaw prior (see the module; :meth:`decide` then
         needs the gripper's yaw); None: the estimates as they are (the paper).
-        ``turn_first``, ``within`` (rad), ``half_turn``: see the module."""
+        ``turn_first``, ``within`` (rad), ``half_turn``: see the module. ``replay_agree``: what
+        happens when r_j fires on a stage j that only the stage memory holds (the stage network
+        names an earlier one): "none" replays j all the same (the memory's stage is the stage);
+        "hold" does not replay, the gripper stays under pi_j and the memory counts on; "back"
+        does not replay and goes back to the network's stage at once (a dropped object is
+        noticed where the replay would have started empty-handed)."""
         if back_steps < 1:
             raise ValueError(f"back_steps must be at least 1, got {back_steps}")
+        if replay_agree not in REPLAY_AGREE:
+            raise ValueError(f"replay_agree must be one of {REPLAY_AGREE}, got {replay_agree!r}")
         if height not in HEIGHT_SOURCES:
             raise ValueError(f"height must be one of {HEIGHT_SOURCES}, got {height!r}")
         self.height = height
@@ -105,6 +112,7 @@ class SelfReplayController(StagedReplay):
         self.reached_frames = reached_frames
         self.stage_gate = stage_gate
         self.back_steps = back_steps
+        self.replay_agree = replay_agree
         self.agreement_distance = agreement_distance
         self.gain_linear = gain_linear
         self.demo = demo
@@ -122,6 +130,7 @@ class SelfReplayController(StagedReplay):
         self.furthest = 0  # the highest stage the robot can be in this episode
         self.expected = 0  # the stage after the last replayed interaction
         self.back = 0  # control steps running that the stage network named an earlier one
+        self.named = 0  # the stage the stage network named on the last step (gated)
         self.streak = (None, 0)  # (stage, control steps running that r_stage said reached)
         # per stage: whether its yaw estimate is used yet (turn_first: once the gripper turned
         # to within ``within`` of the expected yaw)
@@ -162,6 +171,7 @@ class SelfReplayController(StagedReplay):
         remembered; call once per control step."""
         probs = out["stage_probs"][0]
         j = int(np.argmax(probs[: self.furthest + 1] if self.stage_gate else probs))
+        self.named = j
         if j >= self.expected:
             self.back = 0
             return j
@@ -181,6 +191,10 @@ class SelfReplayController(StagedReplay):
         reached = reached_prob > self.threshold
         if reached and self.agreement_distance is not None:
             reached = np.linalg.norm(velocity[:3]) / self.gain_linear < self.agreement_distance
+        if reached and self.replay_agree != "none" and self.named < j:
+            reached = False  # only the memory says j: no replay
+            if self.replay_agree == "back":
+                self.expected, self.back = self.named, 0
         if self.reached_frames > 1:
             stage, count = self.streak
             count = count + 1 if reached and stage == j else int(reached)

@@ -51,7 +51,8 @@ def make_controller(cfg, networks, demo, yaw_centres=None) -> SelfReplayControll
         networks, demo, limits, reached_threshold(cfg), agreement or None, gain_linear,
         cfg.network.stage_gate, cfg.network.reached_frames, cfg.network.height,
         cfg.network.stage_back_steps, yaw_centres,
-        "turn_first" in prior, np.radians(cfg.network.yaw_prior_within_deg), "half_turn" in prior)
+        "turn_first" in prior, np.radians(cfg.network.yaw_prior_within_deg), "half_turn" in prior,
+        cfg.network.replay_agree)
 
 
 class SelfReplay(Method):

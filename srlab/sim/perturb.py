@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 import math
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import mujoco
@@ -115,6 +116,31 @@ def move_lighting(model: mujoco.MjModel, azimuth_deg: float, elevation_deg: floa
         model.light_diffuse[i] *= brightness
     model.vis.headlight.diffuse[:] = np.asarray(model.vis.headlight.diffuse) * headlight
     model.vis.headlight.ambient[:] = np.asarray(model.vis.headlight.ambient) * headlight
+
+
+@contextmanager
+def lighting(model: mujoco.MjModel, azimuth_deg: float, elevation_deg: float, brightness: float,
+             headlight: float):
+    """:func:`move_lighting` for the body of a ``with`` block, the model's own lights again
+    after it."""
+    saved = [np.array(a) for a in (model.light_dir, model.light_pos, model.light_diffuse,
+                                   model.vis.headlight.diffuse, model.vis.headlight.ambient)]
+    move_lighting(model, azimuth_deg, elevation_deg, brightness, headlight)
+    try:
+        yield
+    finally:
+        for target, value in zip((model.light_dir, model.light_pos, model.light_diffuse,
+                                  model.vis.headlight.diffuse, model.vis.headlight.ambient), saved):
+            target[:] = value
+
+
+def random_light(rng: np.random.Generator, elevation_deg, brightness, headlight) -> dict:
+    """:func:`lighting`'s arguments for a key light from any azimuth, the other three uniform in
+    their ``[low, high]``."""
+    return {"azimuth_deg": float(rng.uniform(0, 360)),
+            "elevation_deg": float(rng.uniform(*elevation_deg)),
+            "brightness": float(rng.uniform(*brightness)),
+            "headlight": float(rng.uniform(*headlight))}
 
 
 def free_spot(task, robot, body: str, rng: np.random.Generator, keep_clear: list[tuple],

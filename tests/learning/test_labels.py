@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from srlab.methods.self_replay import make_controller
-from srlab.config import LabelConfig
+from srlab.config import REPLAY_AGREE, LabelConfig
 from srlab.data.dataset import FIXED_GROUP, DatasetError, Frames, TrajectoryStore, pack_segments
 from srlab.methods.controller import SelfReplayController
 from srlab.learning.datamodule import (Augmentation, FrameDataset, SelfReplayDataModule, jitter_colours,
@@ -301,6 +301,33 @@ def test_stage_memory_goes_back_only_after_enough_steps_naming_an_earlier_stage(
     with pytest.raises(ValueError, match="back_steps"):
         SelfReplayController(policy, _Demo(), LIMITS, 0.5, back_steps=0)
 
+
+def test_replay_agree_keeps_a_stage_only_the_memory_holds_from_replaying():
+    """After stage 0's replay the memory holds stage 1; the net names stage 0 (a dropped
+    object) while r_1 says reached: "none" replays stage 1, "hold" waits under pi_1 until the
+    memory goes back, "back" goes back to stage 0 at once."""
+    image = np.zeros((64, 64, 3), np.uint8)
+    policy = _Policy([0.9, 0.1], [[0.0] * 4, [0.0] * 4], [0.0, 0.9])
+    decisions = {}
+    for mode in REPLAY_AGREE:
+        controller = SelfReplayController(policy, _Demo(), LIMITS, 0.5, stage_gate=True,
+                                          back_steps=3, replay_agree=mode)
+        controller.replayed(0)
+        decisions[mode] = [(d.stage, d.reached) for d in (controller.decide(image)
+                                                          for _ in range(4))]
+    assert decisions["none"][0] == (1, True)  # the memory's stage is replayed, empty-handed
+    assert decisions["hold"] == [(1, False), (1, False), (0, False), (0, False)]
+    assert decisions["back"] == [(1, False), (0, False), (0, False), (0, False)]
+    agreeing = _Policy([0.1, 0.9], [[0.0] * 4, [0.0] * 4], [0.0, 0.9])  # the net names 1 too
+    controller = SelfReplayController(agreeing, _Demo(), LIMITS, 0.5, stage_gate=True,
+                                      back_steps=3, replay_agree="back")
+    controller.replayed(0)
+    assert controller.decide(image).reached
+    with pytest.raises(ValueError, match="replay_agree"):
+        SelfReplayController(policy, _Demo(), LIMITS, 0.5, replay_agree="sometimes")
+    assert _controller(policy).replay_agree == "back"  # the default
+    with pytest.raises(ValueError, match="network.replay_agree"):
+        typed_config("task=cup", "network.replay_agree=sometimes")
 
 
 # -- the controller as a run's config builds it (srlab.methods.self_replay.make_controller) ---------------------
