@@ -11,10 +11,12 @@ records are read; the records are not changed.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 from omegaconf import OmegaConf
 
+from srlab.config.run import LightingConfig
 from srlab.config.test_time import TEST_TIME_BEFORE, flat, is_test_time
 
 # The methods whose test-time controller reads the controller settings
@@ -104,6 +106,15 @@ def controller_changes(record: dict, run: dict | None = None) -> dict:
     return {k: v for k, v in controller_settings(record, run).items() if v != defaults[k]}
 
 
+def _light(test_time: dict) -> str:
+    """`` (azimuth_deg=60.0, ...)``: the moved light's settings in ``test_time`` (a record's
+    ``test_time_config``) that are not the default moved light's; empty if none."""
+    changed = [f"{f.name}={test_time[f'eval.lighting.{f.name}']}"
+               for f in dataclasses.fields(LightingConfig)
+               if f.name != "moved" and test_time.get(f"eval.lighting.{f.name}", f.default) != f.default]
+    return f" ({', '.join(changed)})" if changed else ""
+
+
 def evaluation_label(record: dict, run: dict | None = None) -> str:
     """What evaluation ``record`` of ``run`` (its results.json; None: a record alone, nothing
     recorded but the record) changed from a clean one at the present defaults: perturbations,
@@ -113,7 +124,7 @@ def evaluation_label(record: dict, run: dict | None = None) -> str:
     if p.get("distractors"):
         parts.append(f"distractors={p['distractors']}")
     if p.get("lighting_moved"):
-        parts.append("lighting moved")
+        parts.append("lighting moved" + _light(record.get("test_time_config") or {}))
     if p.get("disturbance"):
         parts.append("disturbance")
     parts += [f"{k}={v}" for k, v in sorted(controller_changes(record, run).items())]

@@ -189,3 +189,18 @@ def test_the_heads_threshold_is_its_own_and_a_baseline_names_no_controller_setti
     assert _labels([pose_log, velocity, sift]) == {
         ("pose_log", "000"): "-", ("velocity", "000"): "head.reached_threshold=0.9",
         ("sift", "000"): "-"}
+
+
+def test_a_moved_light_other_than_the_default_one_is_named_by_its_settings(tmp_path):
+    run = _made(tmp_path / "run", 0, {"yaw_prior": "turn_first"})
+    _evaluated(run, 0, 12, {**PRESENT, "eval.lighting.moved": True,
+                            "eval.lighting.azimuth_deg": 200.0})
+    _evaluated(run, 1, 8, {**PRESENT, "eval.lighting.moved": True,
+                           "eval.lighting.azimuth_deg": 60.0, "eval.lighting.brightness": 0.7})
+    for number in (0, 1):  # (as the app writes a moved light's record)
+        path = run / "evals" / f"{number:03d}" / "record.json"
+        record = json.loads(path.read_text())
+        record["perturbations"]["lighting_moved"] = True
+        path.write_text(json.dumps(record))
+    assert _labels([run]) == {("run", "000"): "lighting moved",
+                              ("run", "001"): "lighting moved (azimuth_deg=60.0, brightness=0.7)"}
