@@ -75,3 +75,24 @@ def test_cfg_job_prints_the_composed_config():
     result = run_srlab("task=stack", "--cfg", "job")
     assert result.returncode == 0, result.stderr
     assert "name: stack" in result.stdout and "stages: 4" in result.stdout
+
+
+def test_the_readmes_table_of_what_the_simulator_lends_training_gives_the_present_defaults():
+    import re
+
+    from omegaconf import OmegaConf
+
+    from srlab.config import REPO_ROOT
+
+    from conftest import typed_config
+
+    text = (REPO_ROOT / "README.md").read_text()
+    section = text.split("### What the simulator lends training")[1].split("\n### ")[0]
+    rows = re.findall(r"^\| `([a-z_.]+)` \| [^|]+ \| ([^|]+) \| ([^|]+) \|$", section, re.M)
+    assert len(rows) >= 6, "the README's table of simulator uses is missing"
+    cfg = OmegaConf.structured(typed_config())
+    for key, default, off in rows:
+        value = OmegaConf.select(cfg, key)
+        assert value is not None, f"README names {key}, which the config does not have"
+        assert float(value) == float(default), f"README: {key} defaults to {default}, config {value}"
+        assert float(off) == 0, key
