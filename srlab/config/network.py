@@ -76,6 +76,13 @@ class NetworkConfig:
     # where its replay would start empty-handed) | hold: no replay, the gripper stays under
     # pi_j and the memory counts on | none: replay j all the same.
     replay_agree: str = "back"
+    # Test time: a stage the demo entered holding an object is not possible while the
+    # gripper senses its hand empty: open, or closed to under this many mm per finger (the
+    # held objects keep 4.6 to 19 mm; closed on nothing, 0); the controller is then in the
+    # stage before it. 0: off (the image alone, the paper). 2 since 2026-12-18: fork and
+    # hammer recover 19 and 18 of 20 disturbed episodes on eval.seed=2000 (0 before); every
+    # clean episode of 7 runs of 7 tasks the same.
+    grasp_check_mm: float = 2.0
     # Share of training frames in which the objects a stage is not about are erased and
     # pasted elsewhere (srlab.learning.datamodule.shuffle_others; masks from the simulator's
     # segmentation). 0 trains on the frames exactly as the paper does.
@@ -131,6 +138,7 @@ class NetworkConfig:
         require(self.reached_agreement >= 0, "network.reached_agreement", "must be >= 0")
         require(self.reached_frames >= 1, "network.reached_frames", "must be >= 1")
         require(self.stage_back_steps >= 1, "network.stage_back_steps", "must be >= 1")
+        require(0 <= self.grasp_check_mm <= 20, "network.grasp_check_mm", "must be in [0, 20]")
         require(self.replay_agree in REPLAY_AGREE, "network.replay_agree",
                 f"must be one of {', '.join(REPLAY_AGREE)}, not {self.replay_agree!r}")
         require(self.yaw_prior in YAW_PRIORS, "network.yaw_prior",

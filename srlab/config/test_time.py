@@ -10,11 +10,13 @@ from __future__ import annotations
 # the run itself and must match what the run directory was made with.
 TEST_TIME_KEYS = ("phase", "logger", "eval", "budget.eval_episodes", "budget.max_episode_steps",
                   "network.reached_threshold", "network.reached_agreement", "network.stage_gate",
-                  "network.stage_back_steps", "network.replay_agree", "network.reached_frames",
-                  "network.height", "network.yaw_prior", "network.yaw_prior_within_deg", "head.reached_threshold")
+                  "network.stage_back_steps", "network.replay_agree", "network.grasp_check_mm",
+                  "network.reached_frames", "network.height", "network.yaw_prior",
+                  "network.yaw_prior_within_deg", "head.reached_threshold")
 # Test-time keys added after runs were made whose default is not what those runs did: the
 # value that does what they did (a run recorded without the key had it).
-TEST_TIME_BEFORE = {"network.yaw_prior": "none", "network.replay_agree": "none"}
+TEST_TIME_BEFORE = {"network.yaw_prior": "none", "network.replay_agree": "none",
+                    "network.grasp_check_mm": 0.0}
 
 
 def flat(value, prefix: str = "") -> dict:

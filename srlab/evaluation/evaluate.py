@@ -57,7 +57,8 @@ def run_episode(task, robot, policy: Policy, demo, placement, max_steps: int,
         observation, until it says the interaction is over (or the step limit)."""
         while robot.steps < max_steps:
             wrist = robot.observe()
-            action = act.follow(Observation(wrist=wrist, pose=robot.pose(), step=robot.steps))
+            action = act.follow(Observation(wrist=wrist, pose=robot.pose(), step=robot.steps,
+                                            fingers=robot.fingers(), closed=robot.closed))
             if action is None:
                 return
             frame(wrist)
@@ -73,7 +74,8 @@ def run_episode(task, robot, policy: Policy, demo, placement, max_steps: int,
             wrist = robot.observe()  # one render serves the policy and the video
             frame(wrist)
             pose = robot.pose()  # the same until the robot steps
-            act = policy.act(Observation(wrist=wrist, pose=pose, step=robot.steps))
+            act = policy.act(Observation(wrist=wrist, pose=pose, step=robot.steps,
+                                         fingers=robot.fingers(), closed=robot.closed))
             scene_stage = true_stage(task, robot)
             j = scene_stage if act.stage is None else act.stage
             bottleneck = demo.true_bottleneck(robot, j)

@@ -23,6 +23,10 @@ class Observation:
     wrist: np.ndarray  # (H, W, 3) uint8, the wrist camera
     pose: np.ndarray  # (4,) the gripper's x, y, z (m) and yaw (rad) in the world frame
     step: int  # control steps since the episode began
+    # The gripper's own sensing: the fingers' mean opening (m per finger) and whether they are
+    # commanded closed (None: not sensed).
+    fingers: float | None = None
+    closed: bool | None = None
 
 
 @dataclass

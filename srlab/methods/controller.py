@@ -64,7 +64,12 @@ class StagedReplay:
     bottleneck reached. Subclasses give ``demo``, ``reset()``, ``decide(image, height, yaw)`` (a
     :class:`Decision`), ``interaction(stage)`` and ``replayed(stage)``."""
 
+    def sense(self, observation: Observation) -> None:
+        """What the controller takes from ``observation`` besides the image, height and yaw
+        (called before every :meth:`decide`); nothing by default."""
+
     def act(self, observation: Observation) -> Act:
+        self.sense(observation)
         d = self.decide(observation.wrist, height=float(observation.pose[2]),
                         yaw=float(observation.pose[3]))
         info = {"stage_prob": d.stage_prob, "reached_prob": d.reached_prob}
@@ -84,7 +89,8 @@ class SelfReplayController(StagedReplay):
                  stage_gate: bool = False, reached_frames: int = 1, height: str = "learned",
                  back_steps: int = 1, yaw_centres: np.ndarray | None = None,
                  turn_first: bool = False, within: float = np.radians(15),
-                 half_turn: bool = False, replay_agree: str = "none"):
+                 half_turn: bool = False, replay_agree: str = "none",
+                 grasp_check: float = 0.0):
         """``agreement_distance`` (m): if set, r_j fires only while pi_j agrees the bottleneck
         is that close (its unsaturated command is gain * distance). ``reached_frames``: the
         replay starts only once r_j has said "reached" on that many control steps running,
@@ -100,7 +106,10 @@ class SelfReplayController(StagedReplay):
         names an earlier one): "none" replays j all the same (the memory's stage is the stage);
         "hold" does not replay, the gripper stays under pi_j and the memory counts on; "back"
         does not replay and goes back to the network's stage at once (a dropped object is
-        noticed where the replay would have started empty-handed)."""
+        noticed where the replay would have started empty-handed). ``grasp_check`` (m): if
+        > 0, a stage the demo entered holding an object is not possible while the gripper
+        senses its hand empty (open, or closed to under this opening per finger; :meth:`sense`):
+        the controller is then in the stage before it (0: off, the image alone)."""
         if back_steps < 1:
             raise ValueError(f"back_steps must be at least 1, got {back_steps}")
         if replay_agree not in REPLAY_AGREE:
@@ -113,6 +122,10 @@ class SelfReplayController(StagedReplay):
         self.stage_gate = stage_gate
         self.back_steps = back_steps
         self.replay_agree = replay_agree
+        self.grasp_check = float(grasp_check)
+        # per stage: whether the demo entered it holding an object (unknown: no check)
+        held = getattr(demo, "held", None)
+        self.holds = [bool(h) for h in held] if held is not None and grasp_check > 0 else None
         self.agreement_distance = agreement_distance
         self.gain_linear = gain_linear
         self.demo = demo
@@ -131,11 +144,17 @@ class SelfReplayController(StagedReplay):
         self.expected = 0  # the stage after the last replayed interaction
         self.back = 0  # control steps running that the stage network named an earlier one
         self.named = 0  # the stage the stage network named on the last step (gated)
+        self.empty = False  # the gripper senses its hand empty (grasp_check)
         self.streak = (None, 0)  # (stage, control steps running that r_stage said reached)
         # per stage: whether its yaw estimate is used yet (turn_first: once the gripper turned
         # to within ``within`` of the expected yaw)
         self.trusted = np.full(len(self.grips), not self.turn_first)
         self.centre = None  # the last step's expected yaws in the gripper frame
+
+    def sense(self, observation: Observation) -> None:
+        """With ``grasp_check``: whether the hand is empty, from the gripper's own sensing."""
+        if self.holds is not None and observation.fingers is not None:
+            self.empty = not observation.closed or observation.fingers < self.grasp_check
 
     def replayed(self, stage: int) -> None:
         """``stage``'s interaction was just replayed: the next stage becomes possible."""
@@ -174,11 +193,16 @@ class SelfReplayController(StagedReplay):
         self.named = j
         if j >= self.expected:
             self.back = 0
-            return j
-        self.back += 1
-        if self.back < self.back_steps:
-            return self.expected
-        self.expected, self.back = j, 0  # back a stage: from here the network leads again
+        else:
+            self.back += 1
+            if self.back < self.back_steps:
+                j = self.expected
+            else:
+                self.expected, self.back = j, 0  # back a stage: the network leads again
+        if self.empty and self.holds[j]:  # (grasp_check) nothing in the hand to go on with
+            while j > 0 and self.holds[j]:
+                j -= 1
+            self.expected, self.back = min(self.expected, j), 0
         return j
 
     def decision(self, out: dict, j: int) -> Decision:

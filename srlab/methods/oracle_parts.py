@@ -36,6 +36,9 @@ class OracleParts(StagedReplay):
     def reset(self) -> None:
         self.learned.reset()
 
+    def sense(self, observation) -> None:
+        self.learned.sense(observation)
+
     def replayed(self, stage: int) -> None:
         self.learned.replayed(stage)
 

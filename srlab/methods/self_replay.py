@@ -52,7 +52,7 @@ def make_controller(cfg, networks, demo, yaw_centres=None) -> SelfReplayControll
         cfg.network.stage_gate, cfg.network.reached_frames, cfg.network.height,
         cfg.network.stage_back_steps, yaw_centres,
         "turn_first" in prior, np.radians(cfg.network.yaw_prior_within_deg), "half_turn" in prior,
-        cfg.network.replay_agree)
+        cfg.network.replay_agree, cfg.network.grasp_check_mm / 1000)
 
 
 class SelfReplay(Method):

@@ -166,6 +166,11 @@ class MujocoGripper:
         """Both fingers touch ``body`` while the gripper is closed."""
         return self.closed and self._finger_bodies <= self.contacts(body)
 
+    def fingers(self) -> float:
+        """The fingers' mean opening (m per finger; 0 closed on nothing), as the gripper
+        senses it."""
+        return float(np.mean(self.data.qpos[self._finger_qadr]))
+
     def touching_gripper(self, body: str) -> bool:
         gripper = self._finger_bodies | {self._body}
         return bool(gripper & self.contacts(body))

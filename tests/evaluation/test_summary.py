@@ -4,6 +4,7 @@ import json
 
 import pytest
 
+from srlab.config.test_time import TEST_TIME_BEFORE
 from srlab.evaluation.summary import load_runs, markdown, notes, render, summary_rows
 
 
@@ -105,7 +106,15 @@ def test_successes_are_counted_by_the_largest_turn_an_episode_began_a_stage_with
 # -- evaluation labels: the controller settings against the present defaults -------------------
 PRESENT = {"network.yaw_prior": "turn_first", "network.yaw_prior_within_deg": 15.0,
            "network.reached_threshold": None, "network.stage_gate": True,
-           "network.replay_agree": "back", "head.reached_threshold": 0.9}
+           "network.replay_agree": "back", "network.grasp_check_mm": 2.0,
+           "head.reached_threshold": 0.9}
+
+
+def _before(*given, **changed) -> str:
+    """The label of a run made before the keys of TEST_TIME_BEFORE were added, evaluated
+    without setting them (but ``given`` ones at the present default), ``changed`` besides."""
+    parts = {**{k: v for k, v in TEST_TIME_BEFORE.items() if k not in given}, **changed}
+    return ", ".join(f"{k}={v}" for k, v in sorted(parts.items()))
 
 
 def _made(path, seed, network, method="self_replay_active", head="pose_log"):
@@ -144,7 +153,7 @@ def test_the_same_controller_shares_a_row_whenever_its_run_was_made(tmp_path):
     _evaluated(old, 1, 19, PRESENT)  # re-evaluated with the present default prior
     now = _made(tmp_path / "now", 1, {"stage_gate": True, "yaw_prior": "turn_first"})
     _evaluated(now, 0, 18, PRESENT)
-    before = "network.replay_agree=none, network.yaw_prior=none"  # (both added since)
+    before = _before()  # (the keys added since: what the run had)
     assert _labels([old, now]) == {("old", "000"): before, ("old", "001"): "-", ("now", "000"): "-"}
     rows = summary_rows(load_runs([old, now]).entries)
     assert [(r["evaluation"], r["seeds"], r["rates"]) for r in rows] == [
@@ -157,9 +166,8 @@ def test_a_run_made_with_the_old_default_evaluated_as_it_was_made_names_it(tmp_p
     _evaluated(made, 0, 15, {**PRESENT, "network.yaw_prior": "none"})
     before = _made(tmp_path / "before", 1, {})  # made and evaluated before there were records
     _evaluated(before, 0, 16)
-    assert _labels([made, before]) == {  # (replay_agree added since: before had none)
-        ("none", "000"): "network.yaw_prior=none",
-        ("before", "000"): "network.replay_agree=none, network.yaw_prior=none"}
+    assert _labels([made, before]) == {  # (keys added since: before had what they did)
+        ("none", "000"): "network.yaw_prior=none", ("before", "000"): _before()}
 
 
 def test_a_setting_changed_at_test_time_is_named_and_a_key_the_record_lacks_comes_from_its_command(
@@ -174,9 +182,8 @@ def test_a_setting_changed_at_test_time_is_named_and_a_key_the_record_lacks_come
                command=["eval.seed=1000", "network.yaw_prior_within_deg=10"])
     assert _labels([run, old]) == {
         ("run", "000"): "network.reached_threshold=0.95, network.stage_gate=False",
-        ("old", "000"): "network.replay_agree=none",  # (added since: the run had none)
-        ("old", "001"): "network.replay_agree=none, network.yaw_prior=none, "
-                        "network.yaw_prior_within_deg=10.0"}
+        ("old", "000"): _before("network.yaw_prior"),  # (the others added since)
+        ("old", "001"): _before(**{"network.yaw_prior_within_deg": 10.0})}
 
 
 def test_the_heads_threshold_is_its_own_and_a_baseline_names_no_controller_setting(tmp_path):

@@ -7,6 +7,7 @@ import pytest
 from srlab.methods.self_replay import make_controller
 from srlab.config import REPLAY_AGREE, LabelConfig
 from srlab.data.dataset import FIXED_GROUP, DatasetError, Frames, TrajectoryStore, pack_segments
+from srlab.evaluation.policy import Observation
 from srlab.methods.controller import SelfReplayController
 from srlab.learning.datamodule import (Augmentation, FrameDataset, SelfReplayDataModule, jitter_colours,
                               shuffle_groups,
@@ -328,6 +329,35 @@ def test_replay_agree_keeps_a_stage_only_the_memory_holds_from_replaying():
     assert _controller(policy).replay_agree == "back"  # the default
     with pytest.raises(ValueError, match="network.replay_agree"):
         typed_config("task=cup", "network.replay_agree=sometimes")
+
+
+def test_grasp_check_keeps_a_stage_entered_holding_out_while_the_hand_is_empty():
+    """The demo entered stage 1 holding the cup; the net names stage 1 throughout."""
+    image, pose = np.zeros((64, 64, 3), np.uint8), np.zeros(4)
+    policy = _Policy([0.1, 0.9], [[0.0] * 4, [0.0] * 4], [0.0, 0.0])
+    demo = _Demo()
+    demo.held = ["", "cup"]
+    controller = SelfReplayController(policy, demo, LIMITS, 0.5, stage_gate=True,
+                                      back_steps=100, grasp_check=0.002)
+    controller.replayed(0)
+
+    def stage(fingers, closed):
+        controller.sense(Observation(wrist=image, pose=pose, step=0, fingers=fingers,
+                                     closed=closed))
+        return controller.decide(image).stage
+
+    assert stage(0.012, True) == 1  # closed on the cup
+    assert stage(0.0, True) == 0  # closed on nothing: dropped, back at once
+    assert stage(0.04, False) == 0  # open: nothing held (the grasp again)
+    controller.replayed(0)
+    assert stage(0.012, True) == 1
+    assert stage(None, None) == 1  # nothing sensed: the image alone
+    off = SelfReplayController(policy, demo, LIMITS, 0.5, stage_gate=True, back_steps=100)
+    off.replayed(0)
+    off.sense(Observation(wrist=image, pose=pose, step=0, fingers=0.0, closed=True))
+    assert off.decide(image).stage == 1  # off: the image alone
+    assert _controller(policy).grasp_check == 0.002  # the default: 2 mm per finger
+    assert _controller(policy, "network.grasp_check_mm=0").holds is None
 
 
 # -- the controller as a run's config builds it (srlab.methods.self_replay.make_controller) ---------------------
