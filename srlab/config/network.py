@@ -71,7 +71,7 @@ class NetworkConfig:
     stage_back_steps: int = 100
     # Test time: when r_j fires on a stage j that only that memory holds (the stage network
     # names an earlier one): back (default since 2026-12-18: cup and insert recover 20 of 20
-    # disturbed episodes on eval.seed=2000, 0 before; every clean episode of 8 runs of 7 tasks
+    # disturbed episodes on eval.seed=2000, 0 before; every clean episode of 7 runs of 7 tasks
     # the same): no replay, back to the network's stage at once (a dropped object noticed
     # where its replay would start empty-handed) | hold: no replay, the gripper stays under
     # pi_j and the memory counts on | none: replay j all the same.
