@@ -85,8 +85,11 @@ class NetworkConfig:
     grasp_check_mm: float = 2.0
     # Share of training frames in which the objects a stage is not about are erased and
     # pasted elsewhere (srlab.learning.datamodule.shuffle_others; masks from the simulator's
-    # segmentation). 0 trains on the frames exactly as the paper does.
-    shuffle_others: float = 0.8
+    # segmentation). 0 trains on the frames exactly as the paper does. 1.0 since 2026-12-18
+    # (0.8 before): push seed 0 0.80 -> 1.00 on eval.seed=2000 (the other block no longer
+    # pulls stage 0), fork seed 2 1.00 -> 1.00, cut seed 2 0.95 -> 0.85 (at stage 1, which has
+    # no other objects: training noise).
+    shuffle_others: float = 1.0
     # Every training frame's brightness, colour balance and a brightness ramp changed by up to
     # this fraction (srlab.learning.datamodule.jitter_colours): for a moved light. 0: off (the paper).
     colour_jitter: float = 0.0
