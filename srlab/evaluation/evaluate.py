@@ -52,13 +52,17 @@ def run_episode(task, robot, policy: Policy, demo, placement, max_steps: int,
                 frame()
             robot.step(action)
 
+    def sensed(wrist: np.ndarray, pose: np.ndarray) -> Observation:
+        """What the robot senses now: ``wrist``, ``pose`` and its gripper."""
+        return Observation(wrist=wrist, pose=pose, step=robot.steps, fingers=robot.fingers(),
+                           closed=robot.closed)
+
     def follow(act: Act) -> None:
         """The rest of an interaction acted closed-loop: ``act.follow`` of every step's
         observation, until it says the interaction is over (or the step limit)."""
         while robot.steps < max_steps:
             wrist = robot.observe()
-            action = act.follow(Observation(wrist=wrist, pose=robot.pose(), step=robot.steps,
-                                            fingers=robot.fingers(), closed=robot.closed))
+            action = act.follow(sensed(wrist, robot.pose()))
             if action is None:
                 return
             frame(wrist)
@@ -74,8 +78,7 @@ def run_episode(task, robot, policy: Policy, demo, placement, max_steps: int,
             wrist = robot.observe()  # one render serves the policy and the video
             frame(wrist)
             pose = robot.pose()  # the same until the robot steps
-            act = policy.act(Observation(wrist=wrist, pose=pose, step=robot.steps,
-                                         fingers=robot.fingers(), closed=robot.closed))
+            act = policy.act(sensed(wrist, pose))
             scene_stage = true_stage(task, robot)
             j = scene_stage if act.stage is None else act.stage
             bottleneck = demo.true_bottleneck(robot, j)

@@ -109,9 +109,10 @@ def controller_changes(record: dict, run: dict | None = None) -> dict:
 def _light(test_time: dict) -> str:
     """`` (azimuth_deg=60.0, ...)``: the moved light's settings in ``test_time`` (a record's
     ``test_time_config``) that are not the default moved light's; empty if none."""
-    changed = [f"{f.name}={test_time[f'eval.lighting.{f.name}']}"
-               for f in dataclasses.fields(LightingConfig)
-               if f.name != "moved" and test_time.get(f"eval.lighting.{f.name}", f.default) != f.default]
+    keys = {f.name: f"eval.lighting.{f.name}" for f in dataclasses.fields(LightingConfig)}
+    defaults = {f.name: f.default for f in dataclasses.fields(LightingConfig)}
+    changed = [f"{name}={test_time[key]}" for name, key in keys.items()
+               if name != "moved" and test_time.get(key, defaults[name]) != defaults[name]]
     return f" ({', '.join(changed)})" if changed else ""
 
 

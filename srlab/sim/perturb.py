@@ -123,14 +123,14 @@ def lighting(model: mujoco.MjModel, azimuth_deg: float, elevation_deg: float, br
              headlight: float):
     """:func:`move_lighting` for the body of a ``with`` block, the model's own lights again
     after it."""
-    saved = [np.array(a) for a in (model.light_dir, model.light_pos, model.light_diffuse,
-                                   model.vis.headlight.diffuse, model.vis.headlight.ambient)]
+    changed = (model.light_dir, model.light_pos, model.light_diffuse,
+               model.vis.headlight.diffuse, model.vis.headlight.ambient)
+    saved = [np.array(a) for a in changed]
     move_lighting(model, azimuth_deg, elevation_deg, brightness, headlight)
     try:
         yield
     finally:
-        for target, value in zip((model.light_dir, model.light_pos, model.light_diffuse,
-                                  model.vis.headlight.diffuse, model.vis.headlight.ambient), saved):
+        for target, value in zip(changed, saved):
             target[:] = value
 
 
