@@ -1,7 +1,9 @@
 """What an evaluation changed from a clean one, as the summary's and the report's rows name it
 (:func:`evaluation_label`): its perturbations, its oracle parts, its interaction, and every
 test-time setting of the Self-Replay controller (the ``network.*`` and ``head.*`` keys of
-:data:`srlab.config.test_time.TEST_TIME_KEYS`) whose value differs from the present defaults.
+:data:`srlab.config.test_time.TEST_TIME_KEYS`) whose value differs from the present defaults;
+and what a run was made with that its command did not set and the present defaults give
+differently (:func:`made_with`: a default changed since the run was made).
 
 The present defaults, not the run's own config (the record's ``controller``, written by
 srlab/app.py, compares with that one): a default that changed after a run was made would
@@ -26,6 +28,12 @@ CONTROLLER_METHOD = "self_replay"
 OLD_HEAD = "velocity"
 
 
+# Keys of a run's config that are not compared with the present defaults by :func:`made_with`:
+# the seed (a column of its own), where its data came from, and class paths (a class that
+# moved is the same setting; one that changed changes its group's name too).
+NOT_MADE_WITH = ("seed", "data_from")
+
+
 def _controller_keys(config: dict) -> dict:
     return {k: v for k, v in flat(config).items()
             if k.startswith(("network.", "head.")) and is_test_time(k)}
@@ -48,6 +56,55 @@ def present_defaults(head: str) -> dict:
         cfg, groups = compose_config([]), ("network.",)
     return {k: v for k, v in _controller_keys(OmegaConf.to_container(cfg, resolve=True)).items()
             if k.startswith(groups)}
+
+
+@functools.lru_cache(maxsize=None)
+def _composed(overrides: tuple[str, ...]) -> dict | None:
+    """The present checkout's config (flat) for a run's ``overrides``; None if it cannot
+    compose them (an option or key it no longer has)."""
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    from srlab.config import ConfigError, compose_config, config_dict, validate
+
+    try:
+        return flat(config_dict(validate(compose_config(list(overrides)))))
+    except (HydraException, OmegaConfBaseException, ConfigError):
+        return None
+
+
+def _run_overrides(run: dict) -> tuple[str, ...]:
+    """The overrides of a run's command that shape the run itself (not Hydra's, not a
+    test-time key, not its seed or data source)."""
+    keep = []
+    for text in run.get("overrides") or []:
+        key = text.split("=", 1)[0].lstrip("+~")
+        if not (key.startswith("hydra") or is_test_time(key) or key in NOT_MADE_WITH):
+            keep.append(text)
+    return tuple(keep)
+
+
+def made_with(run: dict) -> dict:
+    """The settings (flat key -> value) ``run`` (a results.json) was made with that its own
+    command did not give and that the present defaults give differently: the run is not a
+    run of its command as this checkout would make it. Test-time keys are not compared
+    (:func:`controller_changes` names those per evaluation), nor keys the run did not record
+    (added to srlab since) or the present config lacks (removed); ``{"config": "?"}`` where
+    this checkout cannot compose the run's overrides at all."""
+    made = flat(run.get("config") or {})
+    if not made:
+        return {}
+    present = _composed(_run_overrides(run))
+    if present is None:
+        return {"config": "?"}
+    return {k: v for k, v in sorted(made.items())
+            if k in present and present[k] != v and not is_test_time(k)
+            and not k.endswith("_target_") and k.split(".")[0] not in NOT_MADE_WITH}
+
+
+def made_with_label(run: dict) -> str:
+    """:func:`made_with` as one label (``network.shuffle_others=0.8``); empty for none."""
+    return " ".join(f"{k}={v}" for k, v in made_with(run).items())
 
 
 def _command_values(overrides) -> dict:

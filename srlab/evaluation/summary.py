@@ -9,9 +9,12 @@ other command-line override of the run except ``seed`` (so a sweep over
 ``network.shuffle_others=0,0.8`` gives one row per value), and by the evaluation: its
 perturbations and every controller setting that is not the present default, whatever the
 default was when the run was made (``evaluation``: :mod:`srlab.evaluation.labels`), and its
-test set (``eval.seed`` x episodes). Per row: the seeds, each seed's success rate, their mean
-and standard deviation, a 95% Wilson interval over all the row's episodes, and the paper's
-number where there is one.
+test set (``eval.seed`` x episodes). A run made with a setting its command did not give and the
+present defaults give differently (a default changed since) is a row of its own, its overrides
+cell naming those settings ("made with ..."; :func:`srlab.evaluation.labels.made_with`): it
+is not mixed in with runs of the present defaults. Per row: the seeds, each seed's success
+rate, their mean and standard deviation, a 95% Wilson interval over all the row's episodes,
+and the paper's number where there is one.
 
 Where a run holds several evaluations with the same settings, the latest is shown; the notes
 under the table name the record behind every number, and list the directories that were
@@ -32,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from srlab.evaluation.attribution import FAILURE_KINDS, failure_counts
-from srlab.evaluation.labels import OLD_HEAD, evaluation_label
+from srlab.evaluation.labels import OLD_HEAD, evaluation_label, made_with_label
 from srlab.evaluation.paper import paper_success
 from srlab.evaluation.results import (
     ERROR_FILE, EVALS_DIR, RESULTS_FILE, RecordError, eval_records, read_json, read_results,
@@ -140,6 +143,7 @@ def load_runs(run_dirs: list[Path]) -> Collection:
             done = [k for k in ("demo", "collection", "training") if k in run]
             found.skipped.append((str(d), f"not evaluated yet (has: {', '.join(done) or 'nothing'})"))
             continue
+        made = made_with_label(run)
         latest: dict[tuple, dict] = {}
         for record in records:  # oldest first: a later one with the same settings wins
             key = (record.get("kind"), evaluation_label(record, run), record.get("eval_seed"),
@@ -154,7 +158,7 @@ def load_runs(run_dirs: list[Path]) -> Collection:
                 "network": (run.get("network") or "") if method != "oracle" else "-",
                 "head": (run.get("head") or OLD_HEAD) if method != "oracle" else "-",
                 "budget": run.get("budget") or "", "overrides": other_overrides(run),
-                "evaluation": label, "eval_seed": record.get("eval_seed"),
+                "made_with": made, "evaluation": label, "eval_seed": record.get("eval_seed"),
                 "episodes": record["episodes"], "successes": record["successes"],
                 "success_rate": record["success_rate"], "seed": run.get("seed"),
                 "frames": (run.get("collection") or {}).get("frames"),
@@ -175,11 +179,12 @@ def summary_rows(entries: list[dict]) -> list[dict]:
     groups: dict[tuple, list[dict]] = defaultdict(list)
     for e in entries:
         key = (e["task"], e["method"], e["network"], e["head"], e["budget"], e["overrides"],
-               e["evaluation"], e["eval_seed"] if e["eval_seed"] is not None else -1, e["episodes"])
+               e["made_with"], e["evaluation"],
+               e["eval_seed"] if e["eval_seed"] is not None else -1, e["episodes"])
         groups[key].append(e)
     rows = []
     for key, members in sorted(groups.items(), key=lambda kv: tuple(map(str, kv[0]))):
-        task, method, network, head, budget, other, evaluation, eval_seed, episodes = key
+        task, method, network, head, budget, other, made, evaluation, eval_seed, episodes = key
         members.sort(key=lambda e: (e["seed"] is None, e["seed"]))
         rates = np.array([e["success_rate"] for e in members])
         successes = sum(e["successes"] for e in members)
@@ -203,7 +208,7 @@ def summary_rows(entries: list[dict]) -> list[dict]:
         rows.append({
             "task": task, "method": method_label(method), "network": network, "head": head,
             "budget": budget,
-            "overrides": other, "evaluation": evaluation,
+            "overrides": other, "made_with": made, "evaluation": evaluation,
             "test_set": f"{eval_seed if eval_seed != -1 else '?'} x {episodes}",
             "seeds": [e["seed"] for e in members], "rates": rates.tolist(),
             "mean": float(rates.mean()), "std": float(rates.std()),
@@ -227,6 +232,13 @@ def fraction(value: float | None) -> str:
     return "-" if value is None else f"{value:.2f}"
 
 
+def overrides_cell(row: dict) -> str:
+    """A row's overrides as a table cell, with the settings its runs were made with that the
+    present defaults give differently."""
+    made = f"made with {row['made_with']}" if row.get("made_with") else ""
+    return " ".join(filter(None, (row["overrides"], made))) or "-"
+
+
 def markdown(rows: list[dict]) -> str:
     """The summary table of ``rows`` (:func:`summary_rows`) as markdown."""
     lines = ["| task | method | network | head | budget | overrides | evaluation | test set | "
@@ -235,7 +247,7 @@ def markdown(rows: list[dict]) -> str:
     for r in rows:
         frames = "-" if r["mean_frames"] is None else f"{r['mean_frames']:.0f}"
         lines.append(f"| {r['task']} | {r['method']} | {r['network']} | {r['head']} | "
-                     f"{r['budget']} | {r['overrides'] or '-'} | {r['evaluation']} | "
+                     f"{r['budget']} | {overrides_cell(r)} | {r['evaluation']} | "
                      f"{r['test_set']} | {' | '.join(stats_cells(r))} | {frames} | "
                      f"{fraction(r['paper'])} |")
     return "\n".join(lines)
@@ -256,7 +268,7 @@ def attribution_markdown(rows: list[dict]) -> str:
             total = sum(per_stage.values())
             detail = ", ".join(f"s{j} {n}" for j, n in sorted(per_stage.items()))
             cells.append(f"{total} ({detail})" if total else "0")
-        lines.append(f"| {r['task']} | {r['method']} | {r['head']} | {r['overrides'] or '-'} | "
+        lines.append(f"| {r['task']} | {r['method']} | {r['head']} | {overrides_cell(r)} | "
                      f"{r['evaluation']} | {r['test_set']} | {r['episodes']} | {r['successes']} | "
                      f"{' | '.join(cells)} |")
     return "\n".join(lines) if len(lines) > 2 else ""
@@ -274,7 +286,7 @@ def turns_markdown(rows: list[dict]) -> str:
         if r["turns"] is None:
             continue
         cells = [f"{r['turns'][b][0]}/{r['turns'][b][1]}" for b in bins]
-        lines.append(f"| {r['task']} | {r['method']} | {r['overrides'] or '-'} | "
+        lines.append(f"| {r['task']} | {r['method']} | {overrides_cell(r)} | "
                      f"{r['evaluation']} | {r['test_set']} | {' | '.join(cells)} |")
     return "\n".join(lines) if len(lines) > 2 else ""
 
@@ -293,7 +305,7 @@ def notes(found: Collection) -> str:
 
 
 def write_csv(rows: list[dict], path: Path) -> None:
-    fields = ["task", "method", "network", "head", "budget", "overrides", "evaluation",
+    fields = ["task", "method", "network", "head", "budget", "overrides", "made_with", "evaluation",
               "test_set", "seeds", "rates", "mean", "std", "ci_low", "ci_high", "episodes",
               "mean_frames", "paper"]
     with open(path, "w", newline="") as f:

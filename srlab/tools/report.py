@@ -163,7 +163,7 @@ def write_page(page: Page, out: Path, any_world: bool) -> str:
                                        if page.other_world else "") + ")"]
     rows = [c.own for c in page.cells if c.own] + [r for c in page.cells for r in c.more]
     keys = page.keys
-    failures = attribution_markdown([{**r, "overrides": own_overrides(r, keys)}
+    failures = attribution_markdown([{**r, "overrides": own_overrides(r, keys), "made_with": ""}
                                      for r in rows + page.extra])
     text += ["", "## First failures (episodes; per stage s<j>)", "", failures or "(none recorded)",
              "", "## Plots", ""]

@@ -223,14 +223,17 @@ def own_overrides(row: dict, grid_keys) -> str:
     """A row's overrides beyond what its page already shows (the grid's keys, the experiment,
     the keys in its method's key)."""
     shown = {"experiment", *IN_METHOD_KEY, *grid_keys}
-    return " ".join(o for o in row["overrides"].split() if o.split("=", 1)[0] not in shown)
+    own = [o for o in row["overrides"].split() if o.split("=", 1)[0] not in shown]
+    return " ".join(own + ([f"made with {row['made_with']}"] if row.get("made_with") else []))
 
 
 def row_series(row: dict) -> str:
     """A row's label in plots (other runs): its method, evaluation, other overrides, a budget
     but the default, and its test set (the summary's row keys but the task)."""
     parts = [row["method"]] + ([row["evaluation"]] if row["evaluation"] != "-" else [])
-    parts += own_overrides(row, ()).split()
+    parts += [o for o in row["overrides"].split()
+              if o.split("=", 1)[0] not in ("experiment", *IN_METHOD_KEY)]
+    parts += [f"made with {row['made_with']}"] if row.get("made_with") else []
     parts += [f"budget={row['budget']}"] if row["budget"] not in ("default", "") else []
     return ", ".join(parts + [f"test set {row['test_set']}"])
 

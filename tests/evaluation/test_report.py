@@ -99,7 +99,7 @@ def runs(tmp_path_factory):
         "- experiment=self_replay_table\n- task=fork\n- collector=random\n- seed=2\n")
 
     other = _run(root / "outputs" / "cup" / "2026-12-18_12-00-00", None, "cup", 0, 15,
-                 collector="random")
+                 overrides=["collector=random"], collector="random")
     (root / "empty").mkdir()
     return root, [root / "sweeps", other, root / "empty"]
 
@@ -242,3 +242,13 @@ def test_a_cell_expects_the_controller_settings_its_config_sets_against_the_pres
     assert expected_cell("self_replay_table", {"collector": "active"})["evaluation"] == "-"
     cell = expected_cell("self_replay_table", {"collector": "active", "network.yaw_prior": "none"})
     assert cell["evaluation"] == "network.yaw_prior=none" and cell["paper"] is None
+
+
+def test_a_row_made_at_an_old_default_is_not_a_cells_own_measurement():
+    from srlab.tools.report_cells import own_overrides, row_series
+
+    row = {"overrides": "experiment=self_replay_table", "made_with": "network.shuffle_others=0.8",
+           "method": "active", "evaluation": "-", "budget": "default", "test_set": "1000 x 20"}
+    assert own_overrides(row, ()) == "made with network.shuffle_others=0.8"
+    assert own_overrides({**row, "made_with": ""}, ()) == ""
+    assert row_series(row) == "active, made with network.shuffle_others=0.8, test set 1000 x 20"

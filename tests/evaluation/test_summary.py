@@ -211,3 +211,48 @@ def test_a_moved_light_other_than_the_default_one_is_named_by_its_settings(tmp_p
         path.write_text(json.dumps(record))
     assert _labels([run]) == {("run", "000"): "lighting moved",
                               ("run", "001"): "lighting moved (azimuth_deg=60.0, brightness=0.7)"}
+
+
+# -- runs made at other defaults than the present ones ----------------------------------------
+def _configured(path, seed, successes, overrides=(), **made):
+    """A cup run whose results.json records the present config of ``overrides`` with the
+    flat ``made`` keys changed: a run made before a default changed."""
+    from srlab.config import compose_config, config_dict, validate
+
+    config = config_dict(validate(compose_config(["task=cup", *overrides])))
+    for key, value in made.items():
+        group, name = key.split("__")
+        config[group][name] = value
+    _run(path, "cup", seed, successes)
+    r = json.loads((path / "results.json").read_text())
+    r.update(config=config, overrides=["task=cup", f"seed={seed}", *overrides],
+             head=config["head"]["name"])
+    (path / "results.json").write_text(json.dumps(r))
+    return path
+
+
+def test_a_run_made_at_an_old_default_is_a_row_of_its_own(tmp_path):
+    from srlab.config import compose_config
+
+    now = compose_config(["task=cup"]).network.shuffle_others
+    dirs = [_configured(tmp_path / "now0", 0, 20), _configured(tmp_path / "now1", 1, 18),
+            _configured(tmp_path / "old", 2, 10, network__shuffle_others=now / 2),
+            _configured(tmp_path / "asked", 3, 12, [f"network.shuffle_others={now / 2}"])]
+    rows = summary_rows(load_runs(dirs).entries)
+    by_seeds = {tuple(r["seeds"]): r for r in rows}
+    assert set(by_seeds) == {(0, 1), (2,), (3,)}
+    assert by_seeds[(0, 1)]["made_with"] == "" and by_seeds[(3,)]["made_with"] == ""
+    assert by_seeds[(2,)]["made_with"] == f"network.shuffle_others={now / 2}"
+    assert by_seeds[(3,)]["overrides"] == f"network.shuffle_others={now / 2}"
+    table = markdown(rows)
+    assert f"| made with network.shuffle_others={now / 2} | - | 1000 x 20 | 2 |" in table
+    assert "| - | - | 1000 x 20 | 0, 1 |" in table
+
+
+def test_a_run_whose_overrides_no_longer_compose_is_named(tmp_path):
+    path = _configured(tmp_path / "gone", 0, 20)
+    r = json.loads((path / "results.json").read_text())
+    r["overrides"].append("network.no_such_key=1")
+    (path / "results.json").write_text(json.dumps(r))
+    (row,) = summary_rows(load_runs([path]).entries)
+    assert row["made_with"] == "config=?"
