@@ -109,7 +109,9 @@ class NetworkConfig:
     stage_downsample: int = 2
     # What every net's input is normalised by (srlab.learning.networks.normalise_input):
     # channel_mean (each frame's channel means scaled to one value: a light made brighter,
-    # dimmer or tinted divides out on the table) | none: as rendered (the paper).
+    # dimmer or tinted divides out on the table) | chroma (each pixel divided by its
+    # brightest channel: the shading of every surface under white lights divides out, the
+    # colour stays) | none: as rendered (the paper).
     input_norm: str = "none"
 
     def __post_init__(self) -> None:

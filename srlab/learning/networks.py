@@ -28,6 +28,9 @@ DEFAULT_ENCODER = {"_target_": "srlab.learning.networks.DSAE"}
 _LUMA = (0.299, 0.587, 0.114)
 # channel_mean: where each channel's mean over the frame goes (2.5x it still fits under 1).
 _NORMED_MEAN = 0.4
+# chroma: added to every channel before the division, so that the colour of a black surface
+# (its channels a few levels of 255, rounding noise) is read as grey.
+_CHROMA_FLOOR = 4 / 255
 
 
 def _pixel_centres(n: int) -> torch.Tensor:
@@ -51,12 +54,22 @@ def frames_to_input(images, device: torch.device) -> torch.Tensor:
 
 def normalise_input(images: torch.Tensor, norm: str) -> torch.Tensor:
     """float (B, 3, H, W) in [0, 1] -> the same shape and range, normalised by ``norm``:
-    "none" (as rendered, the paper) or "channel_mean" (each frame's channels scaled so that
-    their mean over the frame is 0.4, then clipped to [0, 1]). A light made brighter, dimmer or
-    tinted scales the matte table, most of every frame, by one factor per channel, which
-    channel_mean divides out; the shading of the objects' sides it changes only in part."""
+    "none" (as rendered, the paper), "channel_mean" (each frame's channels scaled so that
+    their mean over the frame is 0.4, then clipped to [0, 1]) or "chroma" (each pixel's
+    channels divided by its largest one).
+
+    A light made brighter, dimmer or tinted scales the matte table, most of every frame, by
+    one factor per channel, which channel_mean divides out; the shading of the objects' sides
+    it changes only in part. Every light of the scenes is white and matte (no specular part),
+    so a pixel is its surface's colour times one shading factor, whatever the lights'
+    directions and brightness: chroma divides that factor out at every pixel, the sides of
+    the objects included, and keeps the colour (what tells the objects from the table and
+    from each other; a grey and a black surface become the same)."""
     if norm == "none":
         return images
+    if norm == "chroma":
+        lifted = images + _CHROMA_FLOOR
+        return lifted / lifted.amax(dim=1, keepdim=True)
     if norm != "channel_mean":
         raise ValueError(f"input norm must be one of {INPUT_NORMS}, got {norm!r}")
     mean = images.mean(dim=(2, 3), keepdim=True).clamp_min(1e-3)

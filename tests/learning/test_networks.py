@@ -11,7 +11,9 @@ from torch.utils.data import DataLoader, Dataset
 from srlab.learning.keypoint_figure import keypoint_figure
 from srlab.learning.learner import SelfReplayModule, reach_net, reached_net
 from srlab.config import compose_config, validate
-from srlab.learning.networks import DSAE, MLPHead, SpatialSoftArgmax, normalise_input
+from srlab.learning.networks import (
+    DSAE, MLPHead, SpatialSoftArgmax, frames_to_input, normalise_input,
+)
 from srlab.learning.train import build_module
 
 # Lightning's advice to add DataLoader workers does not apply to in-memory tensors on 2 cores.
@@ -172,11 +174,49 @@ def test_channel_mean_norm_divides_out_a_light_that_scales_each_channel():
         normalise_input(images, "whiten")
 
 
-@pytest.mark.parametrize("norm", ["none", "channel_mean"])
+def test_chroma_norm_divides_out_each_pixels_shading_and_keeps_its_colour():
+    rng = np.random.default_rng(0)
+    images = torch.from_numpy(rng.uniform(0.2, 0.6, (2, 3, 16, 16)).astype(np.float32))
+    shading = torch.from_numpy(rng.uniform(0.5, 1.5, (2, 1, 16, 16)).astype(np.float32))
+    normed = normalise_input(images, "chroma")
+    assert normed.shape == images.shape and float(normed.max()) == pytest.approx(1.0)
+    assert torch.allclose(normed.amax(dim=1), torch.ones(2, 16, 16))
+    assert torch.allclose(normalise_input(images * shading, "chroma"), normed, atol=0.02)
+    tan, orange = torch.tensor([0.7, 0.58, 0.44]), torch.tensor([0.9, 0.5, 0.1])
+    pair = torch.stack([tan, orange]).view(2, 3, 1, 1)
+    assert (normalise_input(pair, "chroma")[0] - normalise_input(pair, "chroma")[1]).abs().max() > 0.3
+
+
+def test_chroma_norm_holds_under_the_moved_light_of_a_rendered_scene():
+    """The moved light of eval.lighting changes a rendered frame by about a fifth of its range
+    on average; after chroma the two frames differ by little against the frame's own spread."""
+    from srlab.sim.build import make_robot, make_task
+    from srlab.sim.perturb import lighting
+
+    cfg = validate(compose_config(["task=cut"]))
+    task = make_task(cfg.task)
+    robot = make_robot(cfg.robot, task)
+    try:
+        robot.reset(task.sample_placement(np.random.default_rng(3)))
+        lit = robot.observe()
+        with lighting(robot.model, 200.0, 35.0, 1.6, 0.6):
+            robot.forward()
+            moved = robot.observe()
+        robot.forward()
+    finally:
+        robot.close()
+    a, b = (frames_to_input(x, torch.device("cpu")) for x in (lit, moved))
+    assert (a - b).abs().mean() > 0.1
+    ca, cb = normalise_input(a, "chroma"), normalise_input(b, "chroma")
+    spread = (ca - ca.mean(dim=(2, 3), keepdim=True)).abs().mean()
+    assert (ca - cb).abs().mean() < 0.2 * spread
+
+
+@pytest.mark.parametrize("norm", ["none", "channel_mean", "chroma"])
 def test_network_input_norm_reaches_every_net(norm):
     """The config key builds a module whose nets see the normalised frame (training and the
     control loop both take their input from ``images_to_input``): a dimmer, tinted copy of a
-    frame is the same input only with channel_mean."""
+    frame is the same input only with channel_mean, a dimmer one with chroma too."""
     cfg = validate(compose_config(["task=stack", f"network.input_norm={norm}"]))
     module = build_module(cfg, num_stages=2).eval()
     assert module.hparams.input_norm == norm
@@ -184,6 +224,9 @@ def test_network_input_norm_reaches_every_net(norm):
     dim = (frame * np.array([0.5, 0.75, 0.625])).round().astype(np.uint8)
     a, b = module.images_to_input(frame), module.images_to_input(dim)
     assert torch.allclose(a, b, atol=0.01) == (norm == "channel_mean")
+    grey = (frame * 0.6).round().astype(np.uint8)
+    c = module.images_to_input(grey)
+    assert torch.allclose(a, c, atol=0.05) == (norm in ("channel_mean", "chroma"))
 
 
 def test_uint8_frames_are_required():
