@@ -94,3 +94,22 @@ def test_results_record_the_epochs_run_and_where_the_fit_stopped(finished_run, t
     assert facts["stopped_within_tolerance"] == 0 and facts["epochs"] == 1
     assert facts["kept"] == {"epoch": 0, "rule": "last"}
     assert (run_dir / "policy.ckpt").is_file() and not (run_dir / "checkpoints").exists()
+
+
+def test_a_fit_stopped_early_still_gets_the_keypoint_picture_of_its_last_epoch(tmp_path):
+    from callbacks.keypoints import KeypointFigure
+
+    class Recording(KeypointFigure):
+        def _draw(self, trainer, pl_module, epoch):
+            self._drawn = epoch
+            self.drawn.append(epoch)
+
+    pictures = Recording(tmp_path, every_n_epochs=5)
+    pictures.drawn = []
+    stop = StopWithinTolerance(4.0, 10.0, share=0.5, patience=2)
+    trainer = L.Trainer(max_epochs=12, callbacks=[stop, pictures], logger=False,
+                        default_root_dir=str(tmp_path), enable_progress_bar=False,
+                        enable_model_summary=False, num_sanity_val_steps=0,
+                        enable_checkpointing=False)
+    trainer.fit(Scripted([FAR, GOOD, GOOD, GOOD] + [GOOD] * 8))
+    assert stop.stopped_epoch == 2 and pictures.drawn == [0, 2]
