@@ -16,7 +16,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 
-from omegaconf import OmegaConf
 
 from srlab.config.run import LightingConfig
 from srlab.config.test_time import TEST_TIME_BEFORE, flat, is_test_time
@@ -28,9 +27,9 @@ CONTROLLER_METHOD = "self_replay"
 OLD_HEAD = "velocity"
 
 
-# Keys of a run's config that are not compared with the present defaults by :func:`made_with`:
-# the seed (a column of its own), where its data came from, and class paths (a class that
-# moved is the same setting; one that changed changes its group's name too).
+# Keys of a run's config that :func:`made_with` does not compare with the present defaults: the
+# seed (a column of its own) and where its data came from. (Nor class paths, ``_target_``: a
+# class that moved is the same setting, one that changed changes its group's name too.)
 NOT_MADE_WITH = ("seed", "data_from")
 
 
@@ -42,20 +41,14 @@ def _controller_keys(config: dict) -> dict:
 @functools.lru_cache(maxsize=None)
 def present_defaults(head: str) -> dict:
     """The controller settings the present checkout composes for a run of ``head`` (a
-    ``head`` option). Composed once per head in a process (about a second each): no task,
-    method, network or experiment option sets one of them, the head's YAML sets
-    ``head.reached_threshold`` (pose_log's 0.9). A head this checkout lacks: the network's
-    settings only (its threshold's default is not known)."""
-    from hydra.errors import HydraException
-
-    from srlab.config import compose_config
-
-    try:
-        cfg, groups = compose_config([f"head={head}"]), ("network.", "head.")
-    except HydraException:
-        cfg, groups = compose_config([]), ("network.",)
-    return {k: v for k, v in _controller_keys(OmegaConf.to_container(cfg, resolve=True)).items()
-            if k.startswith(groups)}
+    ``head`` option). Composed once per head in a process: no task, method, network or
+    experiment option sets one of them, the head's YAML sets ``head.reached_threshold``
+    (pose_log's 0.9). A head this checkout lacks: the network's settings only (its
+    threshold's default is not known)."""
+    composed, groups = _composed((f"head={head}",)), ("network.", "head.")
+    if composed is None:
+        composed, groups = _composed(()), ("network.",)
+    return {k: v for k, v in _controller_keys(composed).items() if k.startswith(groups)}
 
 
 @functools.lru_cache(maxsize=None)
@@ -105,6 +98,12 @@ def made_with(run: dict) -> dict:
 def made_with_label(run: dict) -> str:
     """:func:`made_with` as one label (``network.shuffle_others=0.8``); empty for none."""
     return " ".join(f"{k}={v}" for k, v in made_with(run).items())
+
+
+def made_with_note(row: dict) -> list[str]:
+    """What a summary row (or entry) shows of its ``made_with`` label beside its overrides:
+    ``["made with <label>"]``, or nothing."""
+    return [f"made with {row['made_with']}"] if row.get("made_with") else []
 
 
 def _command_values(overrides) -> dict:

@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from srlab.evaluation.attribution import FAILURE_KINDS, failure_counts
-from srlab.evaluation.labels import OLD_HEAD, evaluation_label, made_with_label
+from srlab.evaluation.labels import OLD_HEAD, evaluation_label, made_with_label, made_with_note
 from srlab.evaluation.paper import paper_success
 from srlab.evaluation.results import (
     ERROR_FILE, EVALS_DIR, RESULTS_FILE, RecordError, eval_records, read_json, read_results,
@@ -235,8 +235,7 @@ def fraction(value: float | None) -> str:
 def overrides_cell(row: dict) -> str:
     """A row's overrides as a table cell, with the settings its runs were made with that the
     present defaults give differently."""
-    made = f"made with {row['made_with']}" if row.get("made_with") else ""
-    return " ".join(filter(None, (row["overrides"], made))) or "-"
+    return " ".join(row["overrides"].split() + made_with_note(row)) or "-"
 
 
 def markdown(rows: list[dict]) -> str:

@@ -16,6 +16,7 @@ from srlab.config import CONF_DIR, compose_config, validate
 from srlab.config.test_time import flat, is_test_time
 from srlab.evaluation.paper import paper_success
 from srlab.evaluation.results import ERROR_FILE, RESULTS_FILE, RecordError, read_json
+from srlab.evaluation.labels import made_with_note
 from srlab.evaluation.summary import evaluation_label, load_runs, method_label, summary_rows
 from srlab.methods.method import make_method
 from srlab.sim.world import world_fingerprint
@@ -222,18 +223,20 @@ def _skipped(run_dir: Path, why: str) -> str:
 def own_overrides(row: dict, grid_keys) -> str:
     """A row's overrides beyond what its page already shows (the grid's keys, the experiment,
     the keys in its method's key)."""
+    return " ".join(_own_parts(row, grid_keys))
+
+
+def _own_parts(row: dict, grid_keys) -> list[str]:
     shown = {"experiment", *IN_METHOD_KEY, *grid_keys}
-    own = [o for o in row["overrides"].split() if o.split("=", 1)[0] not in shown]
-    return " ".join(own + ([f"made with {row['made_with']}"] if row.get("made_with") else []))
+    return [o for o in row["overrides"].split() if o.split("=", 1)[0] not in shown] \
+        + made_with_note(row)
 
 
 def row_series(row: dict) -> str:
     """A row's label in plots (other runs): its method, evaluation, other overrides, a budget
     but the default, and its test set (the summary's row keys but the task)."""
     parts = [row["method"]] + ([row["evaluation"]] if row["evaluation"] != "-" else [])
-    parts += [o for o in row["overrides"].split()
-              if o.split("=", 1)[0] not in ("experiment", *IN_METHOD_KEY)]
-    parts += [f"made with {row['made_with']}"] if row.get("made_with") else []
+    parts += _own_parts(row, ())
     parts += [f"budget={row['budget']}"] if row["budget"] not in ("default", "") else []
     return ", ".join(parts + [f"test set {row['test_set']}"])
 
