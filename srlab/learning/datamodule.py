@@ -47,6 +47,34 @@ def _with_edges(mask: np.ndarray, table: np.ndarray) -> np.ndarray:
     return mask | (grown & table)
 
 
+def _beside(mask: np.ndarray) -> np.ndarray:
+    """``mask`` grown by its 8 neighbours (a 3x3 dilation; outside the image counts as not)."""
+    rows = mask.copy()
+    rows[1:] |= mask[:-1]
+    rows[:-1] |= mask[1:]
+    grown = rows.copy()
+    grown[:, 1:] |= rows[:, :-1]
+    grown[:, :-1] |= rows[:, 1:]
+    return grown
+
+
+def _median_colour(image: np.ndarray, where: np.ndarray) -> np.ndarray:
+    """(3,) uint8: ``np.median(image[where], axis=0)`` truncated to uint8, from per-channel
+    histograms (no gather, no sort; the same value, a 64x64 frame's in a tenth of the time).
+    ``where`` must hold at least one pixel."""
+    flat_where = where.reshape(-1)
+    n = int(flat_where.sum())
+    # np.median of n values: the middle one, or the mean of the two middle ones when n is even.
+    ranks = np.array([(n - 1) // 2, n // 2])
+    out = np.empty(3, np.uint8)
+    for c in range(3):
+        # Pixels outside ``where`` land in bins 256..511, which are dropped.
+        counts = np.bincount(image[..., c].reshape(-1) + (~flat_where) * 256, minlength=512)
+        low, high = np.searchsorted(np.cumsum(counts[:256]), ranks, side="right")
+        out[c] = (int(low) + int(high)) // 2
+    return out
+
+
 def _paste(out: np.ndarray, image: np.ndarray, mask: np.ndarray, allowed: np.ndarray,
            rng: np.random.Generator, move: bool = True) -> np.ndarray:
     """Copy ``image``'s ``mask`` pixels into ``out``, shifted by up to half the image (or in
@@ -75,7 +103,7 @@ def shuffle_others(image: np.ndarray, segments: np.ndarray, rng: np.random.Gener
         return image
     others = _with_edges(classes == 1, table)
     out = image.copy()
-    out[others] = np.median(image[table], axis=0).astype(np.uint8)
+    np.copyto(out, _median_colour(image, table), where=others[..., None])
     if rng.random() < 0.5:
         _paste(out, image, others, table | others, rng)
     return out
@@ -98,9 +126,9 @@ def shuffle_groups(image: np.ndarray, segments: np.ndarray, rng: np.random.Gener
     masks = {g: _with_edges(groups == g, table) for g in ids}
     free = table | np.isin(groups, ids)
     out = image.copy()
-    fill = np.median(image[table], axis=0).astype(np.uint8)
+    fill = _median_colour(image, table)
     for mask in masks.values():
-        out[mask] = fill
+        np.copyto(out, fill, where=mask[..., None])
     for g in rng.permutation(ids):
         free &= ~_paste(out, image, masks[g], free, rng, move=rng.random() >= 0.5)
     return out
@@ -132,22 +160,25 @@ def paste_distractors(image: np.ndarray, segments: np.ndarray, rng: np.random.Ge
     image (H, W, 3) uint8; segments (H, W) uint8 (:func:`srlab.data.dataset.pack_segments`)."""
     table = segment_classes(segments) == 0
     h, w = table.shape
-    taken = np.pad(~table, 1)
     # An object's edge blends into the 8 table pixels around each of its own.
-    table = ~np.any([taken[dy:dy + h, dx:dx + w] for dy in range(3) for dx in range(3)], axis=0)
+    table = ~_beside(~table)
     if not table.any():
         return image
     out = image.copy()
-    yy, xx = np.mgrid[0:h, 0:w]
     free = np.flatnonzero(table)
     for _ in range(int(rng.integers(1, most + 1))):
         cy, cx = divmod(int(free[rng.integers(len(free))]), w)  # centred on the table
         ry, rx = rng.uniform(1.5, 7, 2)
+        # The shape lies within ry, rx of its centre: drawn in that window only.
+        ys = slice(max(0, cy - int(ry)), min(h, cy + int(ry) + 1))
+        xs = slice(max(0, cx - int(rx)), min(w, cx + int(rx) + 1))
+        yy, xx = np.ogrid[ys, xs]
         if rng.random() < 0.5:
             shape = ((yy - cy) / ry) ** 2 + ((xx - cx) / rx) ** 2 <= 1
         else:
             shape = (np.abs(yy - cy) <= ry) & (np.abs(xx - cx) <= rx)
-        out[shape & table] = rng.integers(0, 256, 3).astype(np.uint8)
+        np.copyto(out[ys, xs], rng.integers(0, 256, 3).astype(np.uint8),
+                  where=(shape & table[ys, xs])[..., None])
     return out
 
 
