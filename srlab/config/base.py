@@ -17,7 +17,7 @@ ORACLE_PARTS = ("stage", "reach", "reached")
 # Where the test-time controller takes a bottleneck's height from (network.height).
 HEIGHT_SOURCES = ("learned", "demo")
 # What every Self-Replay net's input may be normalised by (network.input_norm).
-INPUT_NORMS = ("none", "channel_mean", "chroma")
+INPUT_NORMS = ("none", "channel_mean", "chroma", "chroma_luma")
 # What the test-time controller does when r_j fires on a stage only its memory holds
 # (network.replay_agree; srlab.methods.controller.SelfReplayController).
 REPLAY_AGREE = ("none", "hold", "back")

@@ -111,7 +111,9 @@ class NetworkConfig:
     # channel_mean (each frame's channel means scaled to one value: a light made brighter,
     # dimmer or tinted divides out on the table) | chroma (each pixel divided by its
     # brightest channel: the shading of every surface under white lights divides out, the
-    # colour stays) | none: as rendered (the paper).
+    # colour stays) | chroma_luma (chroma times each pixel's brightness against the brightest
+    # within 4 pixels: a hole darker than its block again, unchanged by a light where the two
+    # face the same way) | none: as rendered (the paper).
     input_norm: str = "none"
 
     def __post_init__(self) -> None:

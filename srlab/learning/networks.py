@@ -31,6 +31,8 @@ _NORMED_MEAN = 0.4
 # chroma: added to every channel before the division, so that the colour of a black surface
 # (its channels a few levels of 255, rounding noise) is read as grey.
 _CHROMA_FLOOR = 4 / 255
+# chroma_luma: a pixel's brightness is read against the brightest within this many pixels.
+_LUMA_RADIUS = 4
 
 
 def _pixel_centres(n: int) -> torch.Tensor:
@@ -55,8 +57,9 @@ def frames_to_input(images, device: torch.device) -> torch.Tensor:
 def normalise_input(images: torch.Tensor, norm: str) -> torch.Tensor:
     """float (B, 3, H, W) in [0, 1] -> the same shape and range, normalised by ``norm``:
     "none" (as rendered, the paper), "channel_mean" (each frame's channels scaled so that
-    their mean over the frame is 0.4, then clipped to [0, 1]) or "chroma" (each pixel's
-    channels divided by its largest one).
+    their mean over the frame is 0.4, then clipped to [0, 1]), "chroma" (each pixel's
+    channels divided by its largest one) or "chroma_luma" (chroma times the pixel's luma
+    over the brightest luma within ``_LUMA_RADIUS`` pixels).
 
     A light made brighter, dimmer or tinted scales the matte table, most of every frame, by
     one factor per channel, which channel_mean divides out; the shading of the objects' sides
@@ -64,12 +67,22 @@ def normalise_input(images: torch.Tensor, norm: str) -> torch.Tensor:
     so a pixel is its surface's colour times one shading factor, whatever the lights'
     directions and brightness: chroma divides that factor out at every pixel, the sides of
     the objects included, and keeps the colour (what tells the objects from the table and
-    from each other; a grey and a black surface become the same)."""
+    from each other; a grey and a black surface become the same). chroma_luma gives back
+    what tells a black surface from a grey one beside it (a hole in a block, a pan's inside)
+    as the ratio of their brightness, which a light does not change where the two face the
+    same way (a block's top and the table) and does change between a top and a side."""
     if norm == "none":
         return images
-    if norm == "chroma":
+    if norm in ("chroma", "chroma_luma"):
         lifted = images + _CHROMA_FLOOR
-        return lifted / lifted.amax(dim=1, keepdim=True)
+        brightest = lifted.amax(dim=1, keepdim=True)
+        chroma = lifted / brightest
+        if norm == "chroma":
+            return chroma
+        luma = (lifted * torch.tensor(_LUMA, device=images.device).view(1, 3, 1, 1)).sum(
+            dim=1, keepdim=True)
+        around = F.max_pool2d(luma, 2 * _LUMA_RADIUS + 1, stride=1, padding=_LUMA_RADIUS)
+        return chroma * (luma / around)
     if norm != "channel_mean":
         raise ValueError(f"input norm must be one of {INPUT_NORMS}, got {norm!r}")
     mean = images.mean(dim=(2, 3), keepdim=True).clamp_min(1e-3)

@@ -187,7 +187,22 @@ def test_chroma_norm_divides_out_each_pixels_shading_and_keeps_its_colour():
     assert (normalise_input(pair, "chroma")[0] - normalise_input(pair, "chroma")[1]).abs().max() > 0.3
 
 
-def test_chroma_norm_holds_under_the_moved_light_of_a_rendered_scene():
+def test_chroma_luma_keeps_a_dark_patch_dark_against_its_surround_under_any_brightness():
+    """A black square on a grey block: chroma makes the two one colour, chroma_luma keeps the
+    square dark against the block, and a light made dimmer or brighter changes neither by
+    more than the floor added to every channel does (0.04 here on the square)."""
+    block = torch.full((1, 3, 16, 16), 0.5)
+    block[..., 6:10, 6:10] = 0.05
+    chroma, luma = normalise_input(block, "chroma"), normalise_input(block, "chroma_luma")
+    assert torch.allclose(chroma[..., 8, 8], chroma[..., 0, 0], atol=1e-6)
+    assert (luma[..., 8, 8] < 0.25 * luma[..., 0, 0]).all()
+    for scale in (0.4, 1.8):
+        lit = (block * scale).clamp(0, 1)
+        assert torch.allclose(normalise_input(lit, "chroma_luma"), luma, atol=0.05)
+
+
+@pytest.mark.parametrize("norm", ["chroma", "chroma_luma"])
+def test_chroma_norm_holds_under_the_moved_light_of_a_rendered_scene(norm):
     """The moved light of eval.lighting changes a rendered frame by about a fifth of its range
     on average; after chroma the two frames differ by little against the frame's own spread."""
     from srlab.sim.build import make_robot, make_task
@@ -207,16 +222,16 @@ def test_chroma_norm_holds_under_the_moved_light_of_a_rendered_scene():
         robot.close()
     a, b = (frames_to_input(x, torch.device("cpu")) for x in (lit, moved))
     assert (a - b).abs().mean() > 0.1
-    ca, cb = normalise_input(a, "chroma"), normalise_input(b, "chroma")
+    ca, cb = normalise_input(a, norm), normalise_input(b, norm)
     spread = (ca - ca.mean(dim=(2, 3), keepdim=True)).abs().mean()
     assert (ca - cb).abs().mean() < 0.2 * spread
 
 
-@pytest.mark.parametrize("norm", ["none", "channel_mean", "chroma"])
+@pytest.mark.parametrize("norm", ["none", "channel_mean", "chroma", "chroma_luma"])
 def test_network_input_norm_reaches_every_net(norm):
     """The config key builds a module whose nets see the normalised frame (training and the
     control loop both take their input from ``images_to_input``): a dimmer, tinted copy of a
-    frame is the same input only with channel_mean, a dimmer one with chroma too."""
+    frame is the same input only with channel_mean, a dimmer one with every norm."""
     cfg = validate(compose_config(["task=stack", f"network.input_norm={norm}"]))
     module = build_module(cfg, num_stages=2).eval()
     assert module.hparams.input_norm == norm
@@ -226,7 +241,7 @@ def test_network_input_norm_reaches_every_net(norm):
     assert torch.allclose(a, b, atol=0.01) == (norm == "channel_mean")
     grey = (frame * 0.6).round().astype(np.uint8)
     c = module.images_to_input(grey)
-    assert torch.allclose(a, c, atol=0.05) == (norm in ("channel_mean", "chroma"))
+    assert torch.allclose(a, c, atol=0.05) == (norm != "none")
 
 
 def test_uint8_frames_are_required():
