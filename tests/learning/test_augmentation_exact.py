@@ -1,25 +1,14 @@
 """The augmentations' fast code draws exactly what the plain numpy of its first version drew,
 frame by frame, for the same generator: a collection trained before the speed-up trains the
-same after it. The references below are that first version, kept here as the specification."""
+same after it. The references below are that first version (with its unchanged ``_paste``),
+kept here as the specification."""
 
 import numpy as np
 import pytest
 
 from srlab.data.dataset import pack_segments, segment_classes, segment_groups
-from srlab.learning.datamodule import (_median_colour, _with_edges, paste_distractors,
+from srlab.learning.datamodule import (_median_colour, _paste, _with_edges, paste_distractors,
                                        shuffle_groups, shuffle_others)
-
-
-def _reference_paste(out, image, mask, allowed, rng, move=True):
-    h, w = mask.shape
-    dy, dx = (rng.integers(-h // 2, h // 2 + 1), rng.integers(-w // 2, w // 2 + 1)) if move \
-        else (0, 0)
-    src_y, dst_y = slice(max(0, -dy), min(h, h - dy)), slice(max(0, dy), min(h, h + dy))
-    src_x, dst_x = slice(max(0, -dx), min(w, w - dx)), slice(max(0, dx), min(w, w + dx))
-    written = np.zeros_like(mask)
-    written[dst_y, dst_x] = mask[src_y, src_x] & allowed[dst_y, dst_x]
-    out[written] = image[src_y, src_x][written[dst_y, dst_x]]
-    return written
 
 
 def _reference_shuffle_others(image, segments, rng):
@@ -31,7 +20,7 @@ def _reference_shuffle_others(image, segments, rng):
     out = image.copy()
     out[others] = np.median(image[table], axis=0).astype(np.uint8)
     if rng.random() < 0.5:
-        _reference_paste(out, image, others, table | others, rng)
+        _paste(out, image, others, table | others, rng)
     return out
 
 
@@ -48,7 +37,7 @@ def _reference_shuffle_groups(image, segments, rng):
     for mask in masks.values():
         out[mask] = fill
     for g in rng.permutation(ids):
-        free &= ~_reference_paste(out, image, masks[g], free, rng, move=rng.random() >= 0.5)
+        free &= ~_paste(out, image, masks[g], free, rng, move=rng.random() >= 0.5)
     return out
 
 
