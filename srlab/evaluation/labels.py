@@ -16,7 +16,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 
-
 from srlab.config.run import LightingConfig
 from srlab.config.test_time import TEST_TIME_BEFORE, flat, is_test_time
 

@@ -54,6 +54,11 @@ def frames_to_input(images, device: torch.device) -> torch.Tensor:
     return images.to(device).permute(0, 3, 1, 2).float().div_(255)
 
 
+def luma(images: torch.Tensor) -> torch.Tensor:
+    """float (B, 3, H, W) -> (B, 1, H, W): each pixel's grey value (:data:`_LUMA` weights)."""
+    return (images * images.new_tensor(_LUMA).view(1, 3, 1, 1)).sum(dim=1, keepdim=True)
+
+
 def normalise_input(images: torch.Tensor, norm: str) -> torch.Tensor:
     """float (B, 3, H, W) in [0, 1] -> the same shape and range, normalised by ``norm``:
     "none" (as rendered, the paper), "channel_mean" (each frame's channels scaled so that
@@ -75,14 +80,12 @@ def normalise_input(images: torch.Tensor, norm: str) -> torch.Tensor:
         return images
     if norm in ("chroma", "chroma_luma"):
         lifted = images + _CHROMA_FLOOR
-        brightest = lifted.amax(dim=1, keepdim=True)
-        chroma = lifted / brightest
+        chroma = lifted / lifted.amax(dim=1, keepdim=True)
         if norm == "chroma":
             return chroma
-        luma = (lifted * torch.tensor(_LUMA, device=images.device).view(1, 3, 1, 1)).sum(
-            dim=1, keepdim=True)
-        around = F.max_pool2d(luma, 2 * _LUMA_RADIUS + 1, stride=1, padding=_LUMA_RADIUS)
-        return chroma * (luma / around)
+        grey = luma(lifted)
+        around = F.max_pool2d(grey, 2 * _LUMA_RADIUS + 1, stride=1, padding=_LUMA_RADIUS)
+        return chroma * (grey / around)
     if norm != "channel_mean":
         raise ValueError(f"input norm must be one of {INPUT_NORMS}, got {norm!r}")
     mean = images.mean(dim=(2, 3), keepdim=True).clamp_min(1e-3)
@@ -179,7 +182,6 @@ class DSAE(nn.Module):
         feature_size = (image_size + 1) // 2
         self.soft_argmax = SpatialSoftArgmax(feature_size, feature_size)
         self.decoder = MLPHead(2 * keypoints, recon_size * recon_size, hidden=(256,))
-        self.register_buffer("luma", torch.tensor(_LUMA).view(1, 3, 1, 1), persistent=False)
 
     def encode(self, images: torch.Tensor) -> torch.Tensor:
         """images: float (B, 3, H, W) in [0, 1] -> keypoints (B, K, 2), (x, y) in [-1, 1]."""
@@ -197,8 +199,7 @@ class DSAE(nn.Module):
 
     def recon_target(self, images: torch.Tensor) -> torch.Tensor:
         """images: float (B, 3, H, W) in [0, 1] -> grey (B, 1, r, r), area-downsampled."""
-        grey = (images * self.luma).sum(dim=1, keepdim=True)
-        return F.interpolate(grey, size=(self.recon_size, self.recon_size), mode="area")
+        return F.interpolate(luma(images), size=(self.recon_size, self.recon_size), mode="area")
 
 
 def build_encoder(node: dict | None, keypoints: int, image_size: int) -> nn.Module:
