@@ -98,6 +98,10 @@ class NetworkConfig:
     # 2026-12-16: fork, hammer, cut and cup on eval.seed=2000 won 38 more of 80 episodes with
     # 4 distractors, 3 fewer clean.
     distractors: float = 0.5
+    # What those shapes are (srlab.learning.datamodule.DISTRACTOR_STYLES): flat (ellipses and
+    # rectangles of one colour, 3 to 14 pixels) | shaded (turned ellipses, boxes and bars 3 to
+    # 24 pixels long, lit from one side, half with a highlight: closer to a real object's look).
+    distractor_style: str = "flat"
     # Share of the stage net's training frames in which each group of objects that touch or
     # overlap is moved on its own (srlab.learning.datamodule.shuffle_groups): the one scene's
     # arrangement of the groups then tells no stage. 0: off (the paper).
@@ -136,6 +140,8 @@ class NetworkConfig:
         require(0 <= self.shuffle_others <= 1, "network.shuffle_others", "must be in [0, 1]")
         require(0 <= self.colour_jitter < 1, "network.colour_jitter", "must be in [0, 1)")
         require(0 <= self.distractors <= 1, "network.distractors", "must be in [0, 1]")
+        require(self.distractor_style in ("flat", "shaded"), "network.distractor_style",
+                f"must be flat or shaded, not {self.distractor_style!r}")
         require(0 <= self.stage_shuffle <= 1, "network.stage_shuffle", "must be in [0, 1]")
         require(self.stage_downsample >= 1, "network.stage_downsample", "must be >= 1")
         require(self.input_norm in INPUT_NORMS, "network.input_norm",

@@ -182,12 +182,62 @@ def paste_distractors(image: np.ndarray, segments: np.ndarray, rng: np.random.Ge
     return out
 
 
+def paste_shaded_distractors(image: np.ndarray, segments: np.ndarray, rng: np.random.Generator,
+                             most: int = 4) -> np.ndarray:
+    """Paint 1 to ``most`` shaded shapes onto table pixels only (never over an object or the
+    gripper nor the table pixels beside them, as :func:`paste_distractors`): turned ellipses,
+    boxes and rounded bars 3 to 24 pixels long, of any colour, darker away from a light in a
+    random direction (down to a third as bright) and, half of them, with a highlight where it
+    falls. What a 3-D object no task has looks like from the wrist camera, to first order: a
+    real one is lit from one side and can be as long as a third of the view.
+
+    image (H, W, 3) uint8; segments (H, W) uint8 (:func:`srlab.data.dataset.pack_segments`)."""
+    table = ~_beside(~(segment_classes(segments) == 0))
+    h, w = table.shape
+    if not table.any():
+        return image
+    out = image.copy()
+    free = np.flatnonzero(table)
+    for _ in range(int(rng.integers(1, most + 1))):
+        cy, cx = divmod(int(free[rng.integers(len(free))]), w)  # centred on the table
+        ru, rv = rng.uniform(1.5, 12), rng.uniform(1.5, 6)  # half length, half width
+        turn, light = rng.uniform(0, np.pi, 2) * (1, 2)
+        kind = int(rng.integers(3))  # ellipse, box, rounded bar
+        colour = rng.uniform(0, 255, 3)
+        shade, gloss = rng.uniform(0, 0.67), rng.random() < 0.5
+        r = int(np.ceil(ru))
+        ys, xs = slice(max(0, cy - r), min(h, cy + r + 1)), slice(max(0, cx - r), min(w, cx + r + 1))
+        yy, xx = np.ogrid[ys, xs]
+        u = (xx - cx) * np.cos(turn) + (yy - cy) * np.sin(turn)
+        v = (yy - cy) * np.cos(turn) - (xx - cx) * np.sin(turn)
+        if kind == 0:
+            inside = (u / ru) ** 2 + (v / rv) ** 2 <= 1
+        elif kind == 1:
+            inside = (np.abs(u) <= ru) & (np.abs(v) <= rv)
+        else:
+            inside = (np.maximum(np.abs(u) - (ru - rv), 0) ** 2 + v ** 2) <= rv ** 2
+        # Lambert to first order: brightest on the side the light comes from.
+        toward = ((xx - cx) * np.cos(light) + (yy - cy) * np.sin(light)) / max(ru, 1.0)
+        lit = np.clip(1 - shade * (1 - np.clip(toward, -1, 1)) / 2, 0, 1)
+        pixels = colour * lit[..., None]
+        if gloss:
+            spot = (xx - cx - 0.5 * ru * np.cos(light)) ** 2 + (yy - cy - 0.5 * ru * np.sin(light)) ** 2
+            pixels = pixels + (255 - pixels) * np.exp(-spot / (0.1 * ru * rv + 0.5))[..., None]
+        where = np.broadcast_to(inside & table[ys, xs], lit.shape)
+        np.copyto(out[ys, xs], np.clip(pixels, 0, 255).astype(np.uint8), where=where[..., None])
+    return out
+
+
+DISTRACTOR_STYLES = {"flat": paste_distractors, "shaded": paste_shaded_distractors}
+
+
 @dataclass(frozen=True)
 class Augmentation:
     """What training does to a frame, each drawn per frame with its probability:
     ``shuffle_others`` (:func:`shuffle_others`, the reaching nets' image only),
     ``colour_jitter`` (the amount of :func:`jitter_colours`, every frame; 0 off) and
-    ``distractors`` (the share of frames given :func:`paste_distractors`) and
+    ``distractors`` (the share of frames given pasted shapes, ``distractor_style``'s:
+    :func:`paste_distractors` or :func:`paste_shaded_distractors`) and
     ``stage_shuffle`` (the share of the stage net's images given :func:`shuffle_groups`).
     All 0: the frames exactly as collected, as in the paper."""
 
@@ -195,12 +245,13 @@ class Augmentation:
     colour_jitter: float = 0.0
     distractors: float = 0.0
     stage_shuffle: float = 0.0
+    distractor_style: str = "flat"
 
     @classmethod
     def of(cls, network) -> "Augmentation":
         """The augmentation a network config (``cfg.network``) asks for."""
         return cls(network.shuffle_others, network.colour_jitter, network.distractors,
-                   network.stage_shuffle)
+                   network.stage_shuffle, network.distractor_style)
 
     def __bool__(self) -> bool:
         return bool(self.shuffle_others or self.colour_jitter or self.distractors
@@ -211,7 +262,7 @@ class Augmentation:
         """(the reaching nets' image, the stage net's image) of one frame."""
         stage_image = image
         if self.distractors and rng.random() < self.distractors:
-            stage_image = paste_distractors(stage_image, segments, rng)
+            stage_image = DISTRACTOR_STYLES[self.distractor_style](stage_image, segments, rng)
         if self.colour_jitter:
             stage_image = jitter_colours(stage_image, self.colour_jitter, rng)
         image = stage_image

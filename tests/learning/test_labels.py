@@ -10,8 +10,8 @@ from srlab.data.dataset import FIXED_GROUP, DatasetError, Frames, TrajectoryStor
 from srlab.evaluation.policy import Observation
 from srlab.methods.controller import SelfReplayController
 from srlab.learning.datamodule import (Augmentation, FrameDataset, SelfReplayDataModule, jitter_colours,
-                              shuffle_groups,
-                              paste_distractors, shuffle_others)
+                              shuffle_groups, paste_distractors, paste_shaded_distractors,
+                              shuffle_others)
 from srlab.learning.labels import reach_action, reach_velocity, reached, relative_bottleneck
 
 from conftest import typed_config
@@ -77,13 +77,14 @@ def test_the_stage_network_sees_the_other_objects_where_they_are():
         np.testing.assert_array_equal(item["stage_image"].numpy(), images[0])
 
 
-def test_pasted_distractors_cover_only_the_table():
+@pytest.mark.parametrize("paste, longest", [(paste_distractors, 15), (paste_shaded_distractors, 25)])
+def test_pasted_distractors_cover_only_the_table(paste, longest):
     rng = np.random.default_rng(0)
     image = np.full((64, 64, 3), 100, np.uint8)
     segments = np.zeros((64, 64), np.uint8)
     image[20:44, 20:44] = 50  # an object, or the gripper
     segments[20:44, 20:44] = 2
-    outs = [paste_distractors(image, segments, rng) for _ in range(30)]
+    outs = [paste(image, segments, rng) for _ in range(30)]
     for out in outs:
         # The object and the ring of table pixels around it, its blended edge when anti-aliased.
         np.testing.assert_array_equal(out[20:44, 20:44], 50)
@@ -93,10 +94,26 @@ def test_pasted_distractors_cover_only_the_table():
         np.testing.assert_array_equal(out[44, 19:45], 100)
     changed = [(out != image).any(-1) for out in outs]
     assert all(c.any() for c in changed)  # at least one shape, every time
-    # 1 to 4 shapes of at most 14 x 14 pixels: never most of the table.
-    assert max(c.sum() for c in changed) <= 4 * 15 * 15
+    # 1 to 4 shapes, none longer than ``longest`` pixels: never most of the table.
+    assert max(c.sum() for c in changed) <= 4 * longest * longest
     colours = {tuple(out[c][0]) for out, c in zip(outs, changed)}
     assert len(colours) > 20  # any colour, not a fixed palette
+
+
+def test_shaded_distractors_are_lit_from_one_side():
+    rng = np.random.default_rng(3)
+    image = np.full((64, 64, 3), 100, np.uint8)
+    segments = np.zeros((64, 64), np.uint8)
+    spreads = []
+    for _ in range(40):
+        out = paste_shaded_distractors(image, segments, rng).astype(int)
+        changed = (out != 100).any(-1)
+        brightness = out[changed].max(-1)
+        spreads.append(brightness.max() - brightness.min())
+    # A flat shape is one colour; most shaded ones span a range of brightness.
+    assert np.median(spreads) > 20
+    np.testing.assert_array_equal(paste_shaded_distractors(image, segments, np.random.default_rng(5)),
+                                  paste_shaded_distractors(image, segments, np.random.default_rng(5)))
 
 
 def test_colour_jitter_changes_brightness_within_its_amount():
@@ -144,6 +161,10 @@ def test_network_augmentation_keys_reach_training():
     assert Augmentation.of(cfg.network) == Augmentation(0.3, 0.2, 0.5)
     cfg = typed_config("network.stage_shuffle=0.7")
     assert Augmentation.of(cfg.network).stage_shuffle == 0.7
+    cfg = typed_config("network.distractor_style=shaded")
+    assert Augmentation.of(cfg.network).distractor_style == "shaded"
+    with pytest.raises(ValueError, match="network.distractor_style"):
+        typed_config("network.distractor_style=round")
 
 
 def _two_groups_and_the_gripper():
