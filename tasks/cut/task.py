@@ -4,6 +4,14 @@ toy vegetable's slot, aligned with it, and hold it there (stage 1).
 The slot is 8 mm wide and the blade 2 mm thick (3 mm clearance each side): about 3 mm or 3
 degrees off (the yaw error turns the blade about the grasp, 6 cm behind the blade's middle) and
 the blade comes down on one of the vegetable's halves instead of into the slot.
+
+The operator grasps the handle with the hand turned half a turn from the knife (its fingers'
+front toward the handle's end), so that the blade hangs on the wrist camera's side: at the
+cutting bottleneck the camera, 4 cm behind and 5 cm beside the fingers, looks down past the
+blade at the whole vegetable. Held the other way (until 2026-12-18) the blade reached 6 cm
+ahead of the fingers and the vegetable showed as a sliver at the top of the view, half hidden
+by them, so that reaching the slot rested on a few of its edge pixels and a light moved at test
+time took most of them away.
 """
 
 from __future__ import annotations
@@ -39,13 +47,15 @@ class CutTask(Task):
     def stages(self):
         tcp_over_edge = GRASP_Z - BLADE_EDGE_Z
         return (
-            # TCP 4 cm above the grasp point, fingers across the handle.
-            grasp_and_lift("grasp_knife", "knife", (GRASP_X, 0.0, GRASP_Z + 0.04, 0.0),
+            # TCP 4 cm above the grasp point, fingers across the handle, the hand turned half
+            # a turn from the knife (the blade on the camera's side).
+            grasp_and_lift("grasp_knife", "knife", (GRASP_X, 0.0, GRASP_Z + 0.04, math.pi),
                            descend=0.04, lift=0.08),
             # The blade's edge 2.5 cm above the vegetable, its middle over the slot's middle,
-            # the knife along the slot; lower it through the slot and hold it there.
+            # the knife along the slot (turned half a turn from the vegetable, the hand not);
+            # lower it through the slot and hold it there.
             Stage("cut_vegetable", "vegetable",
-                  (GRASP_X - BLADE_CENTER_X, 0.0, VEG_TOP + APPROACH + tcp_over_edge, 0.0), (
+                  (BLADE_CENTER_X - GRASP_X, 0.0, VEG_TOP + APPROACH + tcp_over_edge, 0.0), (
                       Move((0, 0, -(VEG_TOP + APPROACH - CUT_EDGE_Z), 0), speed=0.03),
                       Grip(close=True, duration=0.4),
                   )),
