@@ -12,7 +12,7 @@ from srlab.learning.keypoint_figure import keypoint_figure
 from srlab.learning.learner import SelfReplayModule, reach_net, reached_net
 from srlab.config import compose_config, validate
 from srlab.learning.networks import (
-    DSAE, MLPHead, SpatialSoftArgmax, frames_to_input, normalise_input,
+    DSAE, MLPHead, SpatialSoftArgmax, frames_to_input, local_max, normalise_input,
 )
 from srlab.learning.train import build_module
 
@@ -185,6 +185,13 @@ def test_chroma_norm_divides_out_each_pixels_shading_and_keeps_its_colour():
     tan, orange = torch.tensor([0.7, 0.58, 0.44]), torch.tensor([0.9, 0.5, 0.1])
     pair = torch.stack([tan, orange]).view(2, 3, 1, 1)
     assert (normalise_input(pair, "chroma")[0] - normalise_input(pair, "chroma")[1]).abs().max() > 0.3
+
+
+@pytest.mark.parametrize("radius", [1, 2, 3, 4, 7])
+def test_local_max_is_max_pool_over_the_square(radius):
+    images = torch.rand(3, 2, 17, 23)
+    expected = torch.nn.functional.max_pool2d(images, 2 * radius + 1, stride=1, padding=radius)
+    assert torch.equal(local_max(images, radius), expected)
 
 
 def test_chroma_luma_keeps_a_dark_patch_dark_against_its_surround_under_any_brightness():
