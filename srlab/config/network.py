@@ -117,8 +117,12 @@ class NetworkConfig:
     # brightest channel: the shading of every surface under white lights divides out, the
     # colour stays) | chroma_luma (chroma times each pixel's brightness against the brightest
     # within 4 pixels: a hole darker than its block again, unchanged by a light where the two
-    # face the same way) | none: as rendered (the paper).
-    input_norm: str = "none"
+    # face the same way) | none: as rendered (the paper). chroma_luma since 2026-12-18 (none
+    # before): on eval.seed=2000, runs trained on the same data with each (cup, fork and cut
+    # seed 0, cut with either grasp, insert seed 0, hammer seed 1), clean 116 of 120 with
+    # both, 4 distractors 109 against 106, the moved light 92 against 80
+    # (docs/results/2026-12-18_chroma-luma-the-default.md).
+    input_norm: str = "chroma_luma"
 
     def __post_init__(self) -> None:
         require(self.lr > 0, "network.lr", "must be > 0")

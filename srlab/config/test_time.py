@@ -17,6 +17,9 @@ TEST_TIME_KEYS = ("phase", "logger", "eval", "budget.eval_episodes", "budget.max
 # value that does what they did (a run recorded without the key had it).
 TEST_TIME_BEFORE = {"network.yaw_prior": "none", "network.replay_agree": "none",
                     "network.grasp_check_mm": 0.0}
+# The same for keys that describe the run itself: what a run recorded without the key was made
+# with (the net's input as rendered: every run before network.input_norm existed).
+MADE_BEFORE = {"network.input_norm": "none"}
 
 
 def flat(value, prefix: str = "") -> dict:

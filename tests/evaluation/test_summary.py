@@ -256,3 +256,12 @@ def test_a_run_whose_overrides_no_longer_compose_is_named(tmp_path):
     (path / "results.json").write_text(json.dumps(r))
     (row,) = summary_rows(load_runs([path]).entries)
     assert row["made_with"] == "config=?"
+
+
+def test_a_run_recorded_before_a_made_key_existed_was_made_with_its_old_value():
+    from srlab.evaluation.labels import made_with
+
+    old = {"overrides": ["task=cup"], "config": {"network": {"name": "dsae"}}}
+    assert made_with(old) == {"network.input_norm": "none"}
+    now = {"overrides": ["task=cup"], "config": {"network": {"name": "dsae", "input_norm": "chroma_luma"}}}
+    assert made_with(now) == {}
