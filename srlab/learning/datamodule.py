@@ -150,6 +150,70 @@ def jitter_colours(image: np.ndarray, amount: float, rng: np.random.Generator) -
     return np.clip(image * scale, 0, 255).astype(np.uint8)
 
 
+def _paste_shapes(image: np.ndarray, segments: np.ndarray, rng: np.random.Generator, most: int,
+                  paint) -> np.ndarray:
+    """``image`` with 1 to ``most`` shapes painted on table pixels only, never over an object
+    or the gripper nor the table pixels beside them (an object's edge blends into the 8 table
+    pixels around each of its own); ``paint(out, table, cy, cx, rng)`` paints one shape centred
+    on table pixel (cy, cx), drawing its own numbers from ``rng`` after the centre's."""
+    table = ~_beside(~(segment_classes(segments) == 0))
+    if not table.any():
+        return image
+    out = image.copy()
+    free, w = np.flatnonzero(table), table.shape[1]
+    for _ in range(int(rng.integers(1, most + 1))):
+        cy, cx = divmod(int(free[rng.integers(len(free))]), w)
+        paint(out, table, cy, cx, rng)
+    return out
+
+
+def _window(shape: tuple[int, ...], cy: int, cx: int, ry: int, rx: int):
+    """The (rows, columns) slices within ry, rx of (cy, cx), cut to an image of ``shape``."""
+    return (slice(max(0, cy - ry), min(shape[0], cy + ry + 1)),
+            slice(max(0, cx - rx), min(shape[1], cx + rx + 1)))
+
+
+def _flat_shape(out, table, cy, cx, rng) -> None:
+    ry, rx = rng.uniform(1.5, 7, 2)
+    # The shape lies within ry, rx of its centre: drawn in that window only.
+    ys, xs = _window(table.shape, cy, cx, int(ry), int(rx))
+    yy, xx = np.ogrid[ys, xs]
+    if rng.random() < 0.5:
+        shape = ((yy - cy) / ry) ** 2 + ((xx - cx) / rx) ** 2 <= 1
+    else:
+        shape = (np.abs(yy - cy) <= ry) & (np.abs(xx - cx) <= rx)
+    np.copyto(out[ys, xs], rng.integers(0, 256, 3).astype(np.uint8),
+              where=(shape & table[ys, xs])[..., None])
+
+
+def _shaded_shape(out, table, cy, cx, rng) -> None:
+    ru, rv = rng.uniform(1.5, 12), rng.uniform(1.5, 6)  # half length, half width
+    turn, light = rng.uniform(0, np.pi, 2) * (1, 2)
+    kind = int(rng.integers(3))  # ellipse, box, rounded bar
+    colour = rng.uniform(0, 255, 3)
+    shade, gloss = rng.uniform(0, 0.67), rng.random() < 0.5
+    r = int(np.ceil(ru))
+    ys, xs = _window(table.shape, cy, cx, r, r)
+    yy, xx = np.ogrid[ys, xs]
+    u = (xx - cx) * np.cos(turn) + (yy - cy) * np.sin(turn)
+    v = (yy - cy) * np.cos(turn) - (xx - cx) * np.sin(turn)
+    if kind == 0:
+        inside = (u / ru) ** 2 + (v / rv) ** 2 <= 1
+    elif kind == 1:
+        inside = (np.abs(u) <= ru) & (np.abs(v) <= rv)
+    else:
+        inside = (np.maximum(np.abs(u) - (ru - rv), 0) ** 2 + v ** 2) <= rv ** 2
+    # Lambert to first order: brightest on the side the light comes from.
+    toward = ((xx - cx) * np.cos(light) + (yy - cy) * np.sin(light)) / max(ru, 1.0)
+    lit = np.clip(1 - shade * (1 - np.clip(toward, -1, 1)) / 2, 0, 1)
+    pixels = colour * lit[..., None]
+    if gloss:
+        spot = (xx - cx - 0.5 * ru * np.cos(light)) ** 2 + (yy - cy - 0.5 * ru * np.sin(light)) ** 2
+        pixels = pixels + (255 - pixels) * np.exp(-spot / (0.1 * ru * rv + 0.5))[..., None]
+    where = np.broadcast_to(inside & table[ys, xs], lit.shape)
+    np.copyto(out[ys, xs], np.clip(pixels, 0, 255).astype(np.uint8), where=where[..., None])
+
+
 def paste_distractors(image: np.ndarray, segments: np.ndarray, rng: np.random.Generator,
                       most: int = 4) -> np.ndarray:
     """Paint 1 to ``most`` flat shapes (ellipses and rectangles, 3 to 14 pixels across, of any
@@ -158,74 +222,17 @@ def paste_distractors(image: np.ndarray, segments: np.ndarray, rng: np.random.Ge
     sub-pixel position is read): objects that no task has, as test-time distractors are.
 
     image (H, W, 3) uint8; segments (H, W) uint8 (:func:`srlab.data.dataset.pack_segments`)."""
-    table = segment_classes(segments) == 0
-    h, w = table.shape
-    # An object's edge blends into the 8 table pixels around each of its own.
-    table = ~_beside(~table)
-    if not table.any():
-        return image
-    out = image.copy()
-    free = np.flatnonzero(table)
-    for _ in range(int(rng.integers(1, most + 1))):
-        cy, cx = divmod(int(free[rng.integers(len(free))]), w)  # centred on the table
-        ry, rx = rng.uniform(1.5, 7, 2)
-        # The shape lies within ry, rx of its centre: drawn in that window only.
-        ys = slice(max(0, cy - int(ry)), min(h, cy + int(ry) + 1))
-        xs = slice(max(0, cx - int(rx)), min(w, cx + int(rx) + 1))
-        yy, xx = np.ogrid[ys, xs]
-        if rng.random() < 0.5:
-            shape = ((yy - cy) / ry) ** 2 + ((xx - cx) / rx) ** 2 <= 1
-        else:
-            shape = (np.abs(yy - cy) <= ry) & (np.abs(xx - cx) <= rx)
-        np.copyto(out[ys, xs], rng.integers(0, 256, 3).astype(np.uint8),
-                  where=(shape & table[ys, xs])[..., None])
-    return out
+    return _paste_shapes(image, segments, rng, most, _flat_shape)
 
 
 def paste_shaded_distractors(image: np.ndarray, segments: np.ndarray, rng: np.random.Generator,
                              most: int = 4) -> np.ndarray:
-    """Paint 1 to ``most`` shaded shapes onto table pixels only (never over an object or the
-    gripper nor the table pixels beside them, as :func:`paste_distractors`): turned ellipses,
-    boxes and rounded bars 3 to 24 pixels long, of any colour, darker away from a light in a
-    random direction (down to a third as bright) and, half of them, with a highlight where it
-    falls. What a 3-D object no task has looks like from the wrist camera, to first order: a
-    real one is lit from one side and can be as long as a third of the view.
-
-    image (H, W, 3) uint8; segments (H, W) uint8 (:func:`srlab.data.dataset.pack_segments`)."""
-    table = ~_beside(~(segment_classes(segments) == 0))
-    h, w = table.shape
-    if not table.any():
-        return image
-    out = image.copy()
-    free = np.flatnonzero(table)
-    for _ in range(int(rng.integers(1, most + 1))):
-        cy, cx = divmod(int(free[rng.integers(len(free))]), w)  # centred on the table
-        ru, rv = rng.uniform(1.5, 12), rng.uniform(1.5, 6)  # half length, half width
-        turn, light = rng.uniform(0, np.pi, 2) * (1, 2)
-        kind = int(rng.integers(3))  # ellipse, box, rounded bar
-        colour = rng.uniform(0, 255, 3)
-        shade, gloss = rng.uniform(0, 0.67), rng.random() < 0.5
-        r = int(np.ceil(ru))
-        ys, xs = slice(max(0, cy - r), min(h, cy + r + 1)), slice(max(0, cx - r), min(w, cx + r + 1))
-        yy, xx = np.ogrid[ys, xs]
-        u = (xx - cx) * np.cos(turn) + (yy - cy) * np.sin(turn)
-        v = (yy - cy) * np.cos(turn) - (xx - cx) * np.sin(turn)
-        if kind == 0:
-            inside = (u / ru) ** 2 + (v / rv) ** 2 <= 1
-        elif kind == 1:
-            inside = (np.abs(u) <= ru) & (np.abs(v) <= rv)
-        else:
-            inside = (np.maximum(np.abs(u) - (ru - rv), 0) ** 2 + v ** 2) <= rv ** 2
-        # Lambert to first order: brightest on the side the light comes from.
-        toward = ((xx - cx) * np.cos(light) + (yy - cy) * np.sin(light)) / max(ru, 1.0)
-        lit = np.clip(1 - shade * (1 - np.clip(toward, -1, 1)) / 2, 0, 1)
-        pixels = colour * lit[..., None]
-        if gloss:
-            spot = (xx - cx - 0.5 * ru * np.cos(light)) ** 2 + (yy - cy - 0.5 * ru * np.sin(light)) ** 2
-            pixels = pixels + (255 - pixels) * np.exp(-spot / (0.1 * ru * rv + 0.5))[..., None]
-        where = np.broadcast_to(inside & table[ys, xs], lit.shape)
-        np.copyto(out[ys, xs], np.clip(pixels, 0, 255).astype(np.uint8), where=where[..., None])
-    return out
+    """:func:`paste_distractors` with shaded shapes: turned ellipses, boxes and rounded bars
+    3 to 24 pixels long, of any colour, darker away from a light in a random direction (down
+    to a third as bright) and, half of them, with a highlight where it falls. What a 3-D object
+    no task has looks like from the wrist camera, to first order: a real one is lit from one
+    side and can be as long as a third of the view."""
+    return _paste_shapes(image, segments, rng, most, _shaded_shape)
 
 
 DISTRACTOR_STYLES = {"flat": paste_distractors, "shaded": paste_shaded_distractors}
