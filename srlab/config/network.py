@@ -120,7 +120,8 @@ class NetworkConfig:
     # face the same way) | none: as rendered (the paper). chroma_luma since 2026-12-18 (none
     # before): on eval.seed=2000, runs trained on the same data with each (cup, fork and cut
     # seed 0, cut with either grasp, insert seed 0, hammer seed 1), clean 116 of 120 with
-    # both, 4 distractors 109 against 106, the moved light 92 against 80
+    # both, 4 distractors 109 against 106, the moved light 92 against 80; push seed 1 (measured
+    # after) lost 3 clean episodes, its stage net misnaming stage 1
     # (docs/results/2026-12-18_chroma-luma-the-default.md).
     input_norm: str = "chroma_luma"
 
