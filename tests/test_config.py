@@ -38,6 +38,7 @@ def test_every_option_composes_and_instantiates(group, option):
     ("collector.near_flip_share=1.5", "collector.near_flip_share"),
     ("network.stage_downsample=0", "network.stage_downsample"),
     ("network.input_norm=whiten", "network.input_norm"),
+    ("network.stage_input_norm=whiten", "network.stage_input_norm"),
 ])
 def test_bad_values_fail_at_compose_time_naming_the_key(override, key):
     with pytest.raises(ConfigError, match=rf"^{key}:"):

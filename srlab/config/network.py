@@ -124,6 +124,8 @@ class NetworkConfig:
     # after) lost 3 clean episodes, its stage net misnaming stage 1
     # (docs/results/2026-12-18_chroma-luma-the-default.md).
     input_norm: str = "chroma_luma"
+    # The stage net's input norm, one of the same (null: input_norm's). Per-net encoders only.
+    stage_input_norm: Optional[str] = None
 
     def __post_init__(self) -> None:
         require(self.lr > 0, "network.lr", "must be > 0")
@@ -151,6 +153,11 @@ class NetworkConfig:
         require(self.stage_downsample >= 1, "network.stage_downsample", "must be >= 1")
         require(self.input_norm in INPUT_NORMS, "network.input_norm",
                 f"must be one of {', '.join(INPUT_NORMS)}, not {self.input_norm!r}")
+        require(self.stage_input_norm is None or self.stage_input_norm in INPUT_NORMS,
+                "network.stage_input_norm",
+                f"must be null or one of {', '.join(INPUT_NORMS)}, not {self.stage_input_norm!r}")
+        require(self.stage_input_norm in (None, self.input_norm) or not self.shared_encoder,
+                "network.stage_input_norm", "needs per-net encoders (network=dsae)")
         require(self.stage_downsample == 1 or not self.shared_encoder, "network.stage_downsample",
                 "needs per-net encoders (network=dsae)")
         require(self.reached_agreement >= 0, "network.reached_agreement", "must be >= 0")

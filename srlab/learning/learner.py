@@ -95,6 +95,7 @@ class SelfReplayModule(L.LightningModule):
         reached_sharpness: float = 8.0,
         stage_downsample: int = 1,
         input_norm: str = "none",
+        stage_input_norm: str | None = None,
     ):
         """``head``: the reach nets' head, a config node (``_target_`` a
         :class:`srlab.learning.heads.ReachHead` and its settings), or "velocity" (the paper) /
@@ -105,7 +106,8 @@ class SelfReplayModule(L.LightningModule):
         ``stage_downsample``: the stage net sees the frame area-averaged by this factor (2: a
         32x32 image from a 64x64 one, a quarter of its convolutions; which stage a frame is in
         shows in what is held and where, not in millimetres); 1: the frame itself.
-        ``input_norm``: what every net's input is normalised by (:func:`normalise_input`)."""
+        ``input_norm``: what the reach and reached nets' input is normalised by
+        (:func:`normalise_input`); ``stage_input_norm`` the stage net's (None: the same)."""
         super().__init__()
         self.save_hyperparameters()
         self._slope_sums: torch.Tensor | None = None  # (validation only)
@@ -118,6 +120,10 @@ class SelfReplayModule(L.LightningModule):
                              f"{image_size}, got {stage_downsample}")
         if shared_encoder and stage_downsample != 1:
             raise ValueError("stage_downsample needs per-net encoders (shared_encoder=False)")
+        self.norms = {"reach": input_norm, "stage": stage_input_norm or input_norm}
+        if shared_encoder and self.norms["stage"] != input_norm:
+            raise ValueError("stage_input_norm other than input_norm needs per-net encoders "
+                             "(shared_encoder=False)")
         self.stage_downsample = stage_downsample
         self.reach_head: ReachHead = instantiate(
             head_node(head, pose_scale, pose_transform, reached_sharpness),
@@ -163,27 +169,34 @@ class SelfReplayModule(L.LightningModule):
         return super().load_state_dict(state_dict, strict=strict, assign=assign)
 
     def images_to_input(self, images: np.ndarray | torch.Tensor) -> torch.Tensor:
-        """uint8 (B, H, W, 3) or (H, W, 3) -> float (B, 3, H, W), module's device, normalised."""
-        return normalise_input(frames_to_input(images, self.device), self.hparams.input_norm)
+        """uint8 (B, H, W, 3) or (H, W, 3) -> float (B, 3, H, W) in [0, 1], module's device."""
+        return frames_to_input(images, self.device)
 
     def net_input(self, net: str, images: torch.Tensor) -> torch.Tensor:
-        """``net``'s encoder input from a float (B, 3, H, W) batch: the batch itself, or for
-        the stage net area-averaged by ``stage_downsample``."""
-        factor = self.stage_downsample if net == "stage" else 1
+        """``net``'s encoder input from a float (B, 3, H, W) batch as rendered: the batch
+        normalised by the net's norm, for the stage net then area-averaged by
+        ``stage_downsample``."""
+        if net != "stage":
+            return normalise_input(images, self.norms["reach"])
+        images = normalise_input(images, self.norms["stage"])
+        factor = self.stage_downsample
         return images if factor == 1 else F.avg_pool2d(images, factor)
 
     def forward(self, images: torch.Tensor) -> dict[str, torch.Tensor]:
         """Every net on every frame.
 
-        images: float (B, 3, H, W) in [0, 1] -> ``stage_logits`` (B, S), ``action`` (B, S, 4) in
-        [-1, 1], ``reached_logits`` (B, S), where S = num_stages.
+        images: float (B, 3, H, W) in [0, 1] as rendered (:meth:`images_to_input`) ->
+        ``stage_logits`` (B, S), ``action`` (B, S, 4) in [-1, 1], ``reached_logits`` (B, S),
+        where S = num_stages.
         """
+        reach_input = self.net_input(self.nets[-1], images)
         if self.shared_encoder:
-            keypoints = self.encoders[SHARED].encode(images).flatten(1)
+            keypoints = self.encoders[SHARED].encode(reach_input).flatten(1)
             features = dict.fromkeys(self.nets, keypoints)
         else:
-            features = {net: self.encoders[net].encode(self.net_input(net, images)).flatten(1)
-                        for net in self.nets}
+            features = {net: self.encoders[net].encode(
+                self.net_input(net, images) if net == "stage" else reach_input).flatten(1)
+                for net in self.nets}
         stages = range(self.num_stages)
         raw = torch.stack([self.heads[reach_net(j)](features[reach_net(j)]) for j in stages], 1)
         reached = None
@@ -200,7 +213,8 @@ class SelfReplayModule(L.LightningModule):
         per-frame reach and reached terms are then means over the whole batch, each frame
         scored by its own stage's heads. A stage with no frames in the batch adds no term.
         """
-        images = self.images_to_input(batch["image"])
+        rendered = self.images_to_input(batch["image"])
+        images = self.net_input(self.nets[-1], rendered)
         stage, head = batch["stage"], self.reach_head
         recon_target = self.encoder(self.nets[0]).recon_target(images)
         recon_losses = []
@@ -217,7 +231,7 @@ class SelfReplayModule(L.LightningModule):
         elif self.has_stage_net:
             # The stage network sees the frame un-augmented: which other objects are where
             # (cube A on the pad or not) is what distinguishes stages.
-            stage_images = images
+            stage_images = rendered
             if "stage_image" in batch:
                 stage_images = self.images_to_input(batch["stage_image"])
             stage_images = self.net_input("stage", stage_images)

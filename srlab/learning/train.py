@@ -108,7 +108,7 @@ def module_kwargs(cfg: Config) -> dict:
     return dict(
         keypoints=cfg.task.keypoints, shared_encoder=net.shared_encoder, lr=net.lr,
         lr_schedule=net.lr_schedule, stage_downsample=net.stage_downsample,
-        input_norm=net.input_norm, weight_decay=net.weight_decay, recon_weight=net.recon_weight,
+        input_norm=net.input_norm, stage_input_norm=net.stage_input_norm, weight_decay=net.weight_decay, recon_weight=net.recon_weight,
         reached_pos_weight=net.reached_pos_weight, hidden=tuple(net.hidden),
         image_size=cfg.robot.image_size, head=head.node(), encoder=dict(net.encoder),
         gains=(float(cfg.labels.gain_linear), float(cfg.labels.gain_yaw)),

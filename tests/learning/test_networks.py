@@ -6,11 +6,12 @@ import lightning as L
 import numpy as np
 import pytest
 import torch
+import torch.nn.functional as F
 from torch.utils.data import DataLoader, Dataset
 
 from srlab.learning.keypoint_figure import keypoint_figure
 from srlab.learning.learner import SelfReplayModule, reach_net, reached_net
-from srlab.config import compose_config, validate
+from srlab.config import ConfigError, compose_config, validate
 from srlab.learning.networks import (
     DSAE, MLPHead, SpatialSoftArgmax, frames_to_input, local_max, normalise_input,
 )
@@ -237,18 +238,47 @@ def test_chroma_norm_holds_under_the_moved_light_of_a_rendered_scene(norm):
 @pytest.mark.parametrize("norm", ["none", "channel_mean", "chroma", "chroma_luma"])
 def test_network_input_norm_reaches_every_net(norm):
     """The config key builds a module whose nets see the normalised frame (training and the
-    control loop both take their input from ``images_to_input``): a dimmer, tinted copy of a
+    control loop both take each net's input from ``net_input``): a dimmer, tinted copy of a
     frame is the same input only with channel_mean, a dimmer one with every norm."""
     cfg = validate(compose_config(["task=stack", f"network.input_norm={norm}"]))
     module = build_module(cfg, num_stages=2).eval()
     assert module.hparams.input_norm == norm
     frame = np.random.default_rng(1).integers(60, 200, (64, 64, 3), dtype=np.uint8)
     dim = (frame * np.array([0.5, 0.75, 0.625])).round().astype(np.uint8)
-    a, b = module.images_to_input(frame), module.images_to_input(dim)
-    assert torch.allclose(a, b, atol=0.01) == (norm == "channel_mean")
     grey = (frame * 0.6).round().astype(np.uint8)
-    c = module.images_to_input(grey)
-    assert torch.allclose(a, c, atol=0.05) == (norm != "none")
+    for net in ("stage", reach_net(0), reached_net(1)):
+        a, b, c = (module.net_input(net, module.images_to_input(x)) for x in (frame, dim, grey))
+        assert torch.allclose(a, b, atol=0.01) == (norm == "channel_mean")
+        assert torch.allclose(a, c, atol=0.05) == (norm != "none")
+
+
+def test_the_stage_net_takes_its_own_input_norm():
+    """network.stage_input_norm: the stage net sees the frame so normalised, the reaching
+    nets input_norm's; in the control loop (forward) and in training (losses) alike."""
+    cfg = validate(compose_config(["task=stack", "network.input_norm=chroma_luma",
+                                   "network.stage_input_norm=none"]))
+    module = build_module(cfg, num_stages=2).eval()
+    frames = random_batch(2, [0, 1, 1])["image"]
+    x = module.images_to_input(frames)
+    torch.testing.assert_close(module.net_input("stage", x), F.avg_pool2d(x, 2))
+    torch.testing.assert_close(module.net_input(reach_net(1), x),
+                               normalise_input(x, "chroma_luma"))
+    with torch.no_grad():
+        out = module(x)
+        stage = module.heads["stage"](module.encoder("stage").encode(F.avg_pool2d(x, 2)).flatten(1))
+        torch.testing.assert_close(out["stage_logits"], stage)
+        same = build_module(validate(compose_config(["task=stack"])), num_stages=2).eval()
+        same.load_state_dict(module.state_dict())
+        assert same.norms == {"reach": "chroma_luma", "stage": "chroma_luma"}
+        other = same(x)
+        torch.testing.assert_close(other["action"], out["action"])
+        assert not torch.allclose(other["stage_logits"], out["stage_logits"])
+    assert torch.isfinite(module.losses(random_batch(2, [0, 1, 1]))["stage_loss"])
+    with pytest.raises(ValueError, match="per-net encoders"):
+        SelfReplayModule(num_stages=2, keypoints=4, shared_encoder=True, stage_downsample=1,
+                         input_norm="chroma", stage_input_norm="none")
+    with pytest.raises(ConfigError, match="^network.stage_input_norm:"):
+        validate(compose_config(["network=dsae_shared", "network.stage_input_norm=none"]))
 
 
 def test_uint8_frames_are_required():
