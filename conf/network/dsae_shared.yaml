@@ -7,3 +7,4 @@ name: dsae_shared
 shared_encoder: true
 # (one encoder sees one image: the stage head cannot have a smaller one)
 stage_downsample: 1
+stage_input_norm: null

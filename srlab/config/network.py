@@ -124,8 +124,13 @@ class NetworkConfig:
     # after) lost 3 clean episodes, its stage net misnaming stage 1
     # (docs/results/2026-12-18_chroma-luma-the-default.md).
     input_norm: str = "chroma_luma"
-    # The stage net's input norm, one of the same (null: input_norm's). Per-net encoders only.
-    stage_input_norm: Optional[str] = None
+    # The stage net's input norm, one of the same, or null: input_norm's (per-net encoders
+    # only for another). none since 2026-12-18 (input_norm's before): on eval.seed=2000 push
+    # seed 1 on the same data, clean / 4 distractors / moved light 17 / 15 / 14 -> 20 / 20 / 16
+    # of 20, its stage_wrong failures gone (the chroma_luma stage net named stage 0 with
+    # block 1 in its zone); push seed 0 19 of 20 clean with either
+    # (docs/results/2026-12-18_the-stage-net-on-the-frame-as-rendered.md).
+    stage_input_norm: Optional[str] = "none"
 
     def __post_init__(self) -> None:
         require(self.lr > 0, "network.lr", "must be > 0")

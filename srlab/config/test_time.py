@@ -20,6 +20,9 @@ TEST_TIME_BEFORE = {"network.yaw_prior": "none", "network.replay_agree": "none",
 # The same for keys that describe the run itself: what a run recorded without the key was made
 # with (the net's input as rendered: every run before network.input_norm existed).
 MADE_BEFORE = {"network.input_norm": "none"}
+# Keys that describe the run and that a run recorded without had at another key's value (the
+# stage net's input normalised as every net's, before network.stage_input_norm existed).
+MADE_LIKE = {"network.stage_input_norm": "network.input_norm"}
 
 
 def flat(value, prefix: str = "") -> dict:

@@ -17,7 +17,7 @@ import dataclasses
 import functools
 
 from srlab.config.run import LightingConfig
-from srlab.config.test_time import MADE_BEFORE, TEST_TIME_BEFORE, flat, is_test_time
+from srlab.config.test_time import MADE_BEFORE, MADE_LIKE, TEST_TIME_BEFORE, flat, is_test_time
 
 # The methods whose test-time controller reads the controller settings
 # (srlab/methods/self_replay.py; the baselines and the oracle read none of them).
@@ -81,8 +81,8 @@ def made_with(run: dict) -> dict:
     command did not give and that the present defaults give differently: the run is not a
     run of its command as this checkout would make it. Test-time keys are not compared
     (:func:`controller_changes` names those per evaluation), nor keys the run did not record
-    (added to srlab since; those of :data:`MADE_BEFORE`, where the run recorded the key's
-    group, with the value it gives) or the present
+    (added to srlab since; those of :data:`MADE_BEFORE` and :data:`MADE_LIKE`, where the run
+    recorded the key's group, with the value they give) or the present
     config lacks (removed); ``{"config": "?"}`` where this checkout cannot compose the run's
     overrides at all."""
     made = flat(run.get("config") or {})
@@ -90,6 +90,8 @@ def made_with(run: dict) -> dict:
         return {}
     groups = {k.rsplit(".", 1)[0] for k in made}
     made = {**{k: v for k, v in MADE_BEFORE.items() if k.rsplit(".", 1)[0] in groups}, **made}
+    made.update({k: made[source] for k, source in MADE_LIKE.items()
+                 if k not in made and source in made and k.rsplit(".", 1)[0] in groups})
     present = _composed(_run_overrides(run))
     if present is None:
         return {"config": "?"}

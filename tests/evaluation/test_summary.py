@@ -263,5 +263,10 @@ def test_a_run_recorded_before_a_made_key_existed_was_made_with_its_old_value():
 
     old = {"overrides": ["task=cup"], "config": {"network": {"name": "dsae"}}}
     assert made_with(old) == {"network.input_norm": "none"}
-    now = {"overrides": ["task=cup"], "config": {"network": {"name": "dsae", "input_norm": "chroma_luma"}}}
+    # Its stage net's input was normalised as every net's (before network.stage_input_norm).
+    older = {"overrides": ["task=cup"],
+             "config": {"network": {"name": "dsae", "input_norm": "chroma_luma"}}}
+    assert made_with(older) == {"network.stage_input_norm": "chroma_luma"}
+    now = {"overrides": ["task=cup"], "config": {"network": {
+        "name": "dsae", "input_norm": "chroma_luma", "stage_input_norm": "none"}}}
     assert made_with(now) == {}

@@ -237,10 +237,11 @@ def test_chroma_norm_holds_under_the_moved_light_of_a_rendered_scene(norm):
 
 @pytest.mark.parametrize("norm", ["none", "channel_mean", "chroma", "chroma_luma"])
 def test_network_input_norm_reaches_every_net(norm):
-    """The config key builds a module whose nets see the normalised frame (training and the
+    """The config keys build a module whose nets see the normalised frame (training and the
     control loop both take each net's input from ``net_input``): a dimmer, tinted copy of a
     frame is the same input only with channel_mean, a dimmer one with every norm."""
-    cfg = validate(compose_config(["task=stack", f"network.input_norm={norm}"]))
+    cfg = validate(compose_config(["task=stack", f"network.input_norm={norm}",
+                                   f"network.stage_input_norm={norm}"]))
     module = build_module(cfg, num_stages=2).eval()
     assert module.hparams.input_norm == norm
     frame = np.random.default_rng(1).integers(60, 200, (64, 64, 3), dtype=np.uint8)
@@ -255,8 +256,8 @@ def test_network_input_norm_reaches_every_net(norm):
 def test_the_stage_net_takes_its_own_input_norm():
     """network.stage_input_norm: the stage net sees the frame so normalised, the reaching
     nets input_norm's; in the control loop (forward) and in training (losses) alike."""
-    cfg = validate(compose_config(["task=stack", "network.input_norm=chroma_luma",
-                                   "network.stage_input_norm=none"]))
+    cfg = validate(compose_config(["task=stack", "network.input_norm=chroma_luma"]))
+    assert cfg.network.stage_input_norm == "none"
     module = build_module(cfg, num_stages=2).eval()
     frames = random_batch(2, [0, 1, 1])["image"]
     x = module.images_to_input(frames)
@@ -267,7 +268,8 @@ def test_the_stage_net_takes_its_own_input_norm():
         out = module(x)
         stage = module.heads["stage"](module.encoder("stage").encode(F.avg_pool2d(x, 2)).flatten(1))
         torch.testing.assert_close(out["stage_logits"], stage)
-        same = build_module(validate(compose_config(["task=stack"])), num_stages=2).eval()
+        one_norm = compose_config(["task=stack", "network.stage_input_norm=null"])
+        same = build_module(validate(one_norm), num_stages=2).eval()
         same.load_state_dict(module.state_dict())
         assert same.norms == {"reach": "chroma_luma", "stage": "chroma_luma"}
         other = same(x)
