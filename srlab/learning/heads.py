@@ -22,6 +22,21 @@ import torch
 from torch import nn
 
 POSE_TRANSFORMS = ("linear", "log")
+HEAD_CLASSES = {"velocity": f"{__name__}.VelocityHead",
+                "pose": f"{__name__}.PoseHead"}
+
+
+def head_node(head: str | dict, pose_scale, pose_transform: str, reached_sharpness: float) -> dict:
+    """The head's config node; ``head`` a kind ("velocity", "pose") as checkpoints from before
+    heads were classes recorded it, with its settings from the arguments beside it."""
+    if isinstance(head, dict):
+        return head
+    if head not in HEAD_CLASSES:
+        raise ValueError(f"head must be 'velocity', 'pose' or a config node, got {head!r}")
+    if head == "velocity":
+        return {"_target_": HEAD_CLASSES[head]}
+    return {"_target_": HEAD_CLASSES[head], "pose_scale": list(pose_scale),
+            "pose_transform": pose_transform, "reached_sharpness": reached_sharpness}
 
 
 class ReachHead(nn.Module, ABC):

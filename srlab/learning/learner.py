@@ -29,29 +29,12 @@ import torch.nn.functional as F
 from hydra.utils import instantiate
 from torch import nn
 
-from srlab.learning.heads import ReachHead
+from srlab.learning.heads import ReachHead, head_node
 from srlab.learning.optim import adam, adam_with_schedule
 from srlab.learning.networks import DSAE, MLPHead, build_encoder, frames_to_input, normalise_input
 
 SHARED = "shared"
 NEAR_SLOPE_M = 0.004  # (m) frames this close to the bottleneck measure the estimate's slope
-HEAD_CLASSES = {"velocity": "srlab.learning.heads.VelocityHead",
-                "pose": "srlab.learning.heads.PoseHead"}
-
-
-def head_node(head: str | dict, pose_scale, pose_transform: str, reached_sharpness: float) -> dict:
-    """The head's config node; ``head`` a kind ("velocity", "pose") as checkpoints from before
-    heads were classes recorded it, with its settings from the arguments beside it."""
-    if isinstance(head, dict):
-        return head
-    if head not in HEAD_CLASSES:
-        raise ValueError(f"head must be 'velocity', 'pose' or a config node, got {head!r}")
-    if head == "velocity":
-        return {"_target_": HEAD_CLASSES[head]}
-    return {"_target_": HEAD_CLASSES[head], "pose_scale": list(pose_scale),
-            "pose_transform": pose_transform, "reached_sharpness": reached_sharpness}
-
-
 def reach_net(stage: int) -> str:
     return f"reach_{stage}"
 
