@@ -35,6 +35,8 @@ from srlab.learning.networks import DSAE, MLPHead, build_encoder, frames_to_inpu
 
 SHARED = "shared"
 NEAR_SLOPE_M = 0.004  # (m) frames this close to the bottleneck measure the estimate's slope
+
+
 def reach_net(stage: int) -> str:
     return f"reach_{stage}"
 
