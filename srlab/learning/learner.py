@@ -375,12 +375,11 @@ class SelfReplayModule(L.LightningModule):
         restores the previous mode.
 
         ``dz`` (S,) or (B, S), m: each stage's bottleneck height above the gripper, known
-        without the image (see :meth:`with_height`); the reaching outputs then take it in
-        place of their own estimate of it. ``yaw_prior``: (centre, trusted, half_turn) for
-        :meth:`with_yaw_prior`.
-        """
+        without the image (see :meth:`with_height`), taken in place of the nets' estimate of
+        it. ``yaw_prior``: (centre, trusted, half_turn) for :meth:`with_yaw_prior`."""
         was_training = self.training
-        self.eval()
+        if was_training:  # (a switch visits every submodule: a millisecond a control step)
+            self.eval()
         try:
             out = self(self.images_to_input(images))
             if dz is not None:
@@ -391,7 +390,8 @@ class SelfReplayModule(L.LightningModule):
                 out = self.with_yaw_prior(out, torch.as_tensor(centre, device=self.device).float(),
                                           torch.as_tensor(trusted, device=self.device), half_turn)
         finally:
-            self.train(was_training)
+            if was_training:
+                self.train()
         return {
             "stage_probs": torch.softmax(out["stage_logits"], 1).cpu().numpy(),
             "action": out["action"].cpu().numpy(),

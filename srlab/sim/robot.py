@@ -34,6 +34,19 @@ _FATAL_WARNINGS = ("mjWARN_BADQPOS", "mjWARN_BADQVEL", "mjWARN_BADQACC")
 MAX_PENETRATION = 0.02
 
 
+def block_mean(image: np.ndarray, factor: int) -> np.ndarray:
+    """uint8 (factor H, factor W, C) -> (H, W, C): each pixel the rounded mean of its factor x
+    factor samples (anti-aliasing: an edge that moves a fraction of a pixel changes its
+    pixel's colour by that fraction). Sums of whole rows, then of whole columns: the same
+    integers as numpy's reduction over the two block axes in about a tenth of its time."""
+    h, w, c = image.shape[0] // factor, image.shape[1] // factor, image.shape[2]
+    samples = image.reshape(h, factor, w * factor * c).astype(np.uint16)
+    rows = sum(samples[:, i] for i in range(1, factor)) + samples[:, 0]
+    cols = rows.reshape(h, w, factor, c)
+    total = sum(cols[:, :, i] for i in range(1, factor)) + cols[:, :, 0]
+    return ((total + factor * factor // 2) // (factor * factor)).astype(np.uint8)
+
+
 class PhysicsError(RuntimeError):
     """The simulation diverged (NaN, bad accelerations, deep penetration)."""
 
@@ -326,10 +339,7 @@ class MujocoGripper:
         image = renderer.render()
         if factor == 1:
             return image
-        # Anti-aliased: each pixel the mean of its factor x factor samples, so an edge that
-        # moves a fraction of a pixel changes its pixel's colour by that fraction.
-        blocks = image.reshape(size, factor, size, factor, 3).sum(axis=(1, 3), dtype=np.uint32)
-        return ((blocks + factor * factor // 2) // (factor * factor)).astype(np.uint8)
+        return block_mean(image, factor)
 
     def observe_depth(self) -> np.ndarray:
         """(H, W) float32 wrist-camera depth (m along the optical axis), at image_size with one
@@ -359,11 +369,13 @@ class MujocoGripper:
         bodies it shows, 0 for the table and background, len(groups) + 1 for any other body.
         ``bodies``: :meth:`pixel_bodies` already rendered for this step."""
         root = self.pixel_bodies() if bodies is None else bodies
-        classes = np.where(root > 0, len(groups) + 1, 0).astype(np.uint8)
+        # A class per body id (the first group a body is in), and 0 for -1 (no body) at the
+        # end: one look-up per pixel.
+        lookup = np.full(self.model.nbody + 1, len(groups) + 1, dtype=np.uint8)
+        lookup[[0, -1]] = 0
         for g in reversed(range(len(groups))):
-            ids = [self.model.body(b).id for b in groups[g]]
-            classes[np.isin(root, ids)] = g + 1
-        return classes
+            lookup[[self.model.body(b).id for b in groups[g]]] = g + 1
+        return lookup[root]
 
     def render(self, camera: str = "overview", height: int = 240, width: int = 320) -> np.ndarray:
         """(height, width, 3) uint8 image from a scene camera, for pictures and videos."""

@@ -181,6 +181,33 @@ def test_a_supersampled_wrist_image_is_the_mean_of_the_finer_render(world):
         sharp[::2, ::2].reshape(-1, 3), axis=0))
 
 
+@pytest.mark.parametrize("factor", [2, 3, 4])
+def test_block_mean_is_the_rounded_mean_of_each_block(factor):
+    from srlab.sim.robot import block_mean
+
+    image = np.random.default_rng(factor).integers(0, 256, (16 * factor, 8 * factor, 3),
+                                                    dtype=np.uint8)
+    image[:factor, :factor] = 255  # (the largest sums)
+    blocks = image.reshape(16, factor, 8, factor, 3).astype(float).mean(axis=(1, 3))
+    assert (block_mean(image, factor) == np.floor(blocks + 0.5)).all()
+
+
+def test_body_classes_name_each_pixel_by_the_first_group_that_shows_it(world):
+    """The look-up table against the definition, pixel by pixel, on a view of every object
+    (cut: knife, board and item, the table and the gripper's own fingers)."""
+    _, task, robot = world("task=cut")
+    placement = task.sample_placement(np.random.default_rng(0))
+    robot.reset(placement, compose(placement["knife"], task.stages[0].bottleneck_offset))
+    root = robot.pixel_bodies()
+    names = [o.body for o in task.objects]
+    groups = [names[:1], names[1:], names[:2]]  # (the first two overlap)
+    ids = [{robot.model.body(b).id for b in g} for g in groups]
+    expected = np.array([next((g + 1 for g in range(3) if r in ids[g]), 4 if r > 0 else 0)
+                         for r in root.ravel()]).reshape(root.shape)
+    assert len(np.unique(expected)) >= 3
+    assert (robot.body_classes(groups, root) == expected).all()
+
+
 @pytest.mark.parametrize("task_name", TASKS)
 def test_every_object_is_a_group_of_its_own_where_it_was_placed(world, task_name):
     from srlab.collectors.collect import object_groups
