@@ -30,7 +30,7 @@ class KeypointFigure(L.Callback):
         if dataset is None or len(dataset) == 0:
             return None
         index = np.linspace(0, len(dataset) - 1, self.frames).astype(int)
-        return dataset.images[index].numpy()
+        return np.stack([dataset.frame(int(i))[0].numpy() for i in index])
 
     def on_validation_epoch_end(self, trainer, pl_module) -> None:
         epoch = trainer.current_epoch

@@ -41,11 +41,13 @@ data_from: null
 
 # Where the networks train (Lightning's Trainer arguments): accelerator auto | cpu | gpu;
 # devices > 1 with strategy ddp_spawn: a process per device, each on budget.batch_size / devices
-# frames of every step (srlab/config/run.py: TrainerConfig).
+# frames of every step; frames auto | memory | mapped: where training reads the frames from
+# (srlab/config/run.py: TrainerConfig).
 trainer:
   accelerator: auto
   devices: 1
   strategy: auto
+  frames: auto
 
 eval:
   episodes: ${budget.eval_episodes}

@@ -27,6 +27,7 @@ from srlab.config import (
     Config, ConfigError, NetworkConfig, compose_config, config_dict, validate,
 )
 from srlab.config.test_time import TEST_TIME_BEFORE, flat, is_test_time
+from srlab.data.dataset import MAPPED_DIR
 from srlab.demonstration.demo import Demo
 from srlab.demonstration.operator import DemoFailed, ScriptedOperator
 from srlab.demonstration.oracle import run_oracle
@@ -77,6 +78,8 @@ def bring_data(cfg: Config, run_dir: Path, overrides: list[str], source: Path,
     that record."""
     for path in [source / DEMO_FILE, *sorted((source / "dataset").rglob("*"))]:
         target = run_dir / path.relative_to(source)
+        if MAPPED_DIR in target.parts:  # (a copy of the trajectories, remade when used)
+            continue
         if path.is_dir():
             target.mkdir(parents=True, exist_ok=True)
             continue

@@ -39,6 +39,7 @@ def test_every_option_composes_and_instantiates(group, option):
     ("network.stage_downsample=0", "network.stage_downsample"),
     ("network.input_norm=whiten", "network.input_norm"),
     ("network.stage_input_norm=whiten", "network.stage_input_norm"),
+    ("trainer.frames=disk", "trainer.frames"),
 ])
 def test_bad_values_fail_at_compose_time_naming_the_key(override, key):
     with pytest.raises(ConfigError, match=rf"^{key}:"):

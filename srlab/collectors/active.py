@@ -38,7 +38,8 @@ from srlab.collectors.collect import RandomCollector
 from srlab.collectors.search import CrossEntropySearch, nearest_first
 from srlab.data.dataset import DatasetError
 from srlab.demonstration.demo import reconstruct_held
-from srlab.learning.datamodule import Augmentation, EpochShuffle, FrameDataset, shuffle_others
+from srlab.learning.augment import Augmentation, shuffle_others
+from srlab.learning.datamodule import EpochShuffle, FrameDataset
 from srlab.learning.labels import reach_action, reached, relative_bottleneck
 from srlab.seeding import COLLECT, generator
 from srlab.sim.geometry import wrap_angle
@@ -108,7 +109,7 @@ class ActiveCollector(RandomCollector):
 
     def train_round(self, stage: int, round_: int) -> dict:
         """Fit the stage's networks on its data so far (warm start); saved for a resume."""
-        frames = self.store.load()
+        frames = self.store.load(mapped=self.store.maps_frames(self.run_cfg.trainer.frames))
         index = np.flatnonzero(frames.stages == stage)
         frames.stages = np.zeros_like(frames.stages)
         data = FrameDataset(frames, index, self.labels, self.limits, self.tolerance,

@@ -36,7 +36,7 @@ def object_groups(task, robot) -> list[list[str]]:
     """The placed objects in groups that touch or overlap (their placement discs, which
     start apart: a block pushed onto a painted zone, a cup on its plate), transitively,
     leaving out the gripper's (what it holds and what touches that): what
-    :func:`srlab.learning.datamodule.shuffle_groups` moves as one. A group keeps what an
+    :func:`srlab.learning.augment.shuffle_groups` moves as one. A group keeps what an
     interaction made; where the groups stand relative to each other is what the one
     scene never varies."""
     objects = task.objects

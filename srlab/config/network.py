@@ -84,26 +84,26 @@ class NetworkConfig:
     # clean episode of 7 runs of 7 tasks the same.
     grasp_check_mm: float = 2.0
     # Share of training frames in which the objects a stage is not about are erased and
-    # pasted elsewhere (srlab.learning.datamodule.shuffle_others; masks from the simulator's
+    # pasted elsewhere (srlab.learning.augment.shuffle_others; masks from the simulator's
     # segmentation). 0 trains on the frames exactly as the paper does. 1.0 since 2026-12-18
     # (0.8 before): push seed 0 0.80 -> 1.00 on eval.seed=2000 (the other block no longer
     # pulls stage 0), fork seed 2 1.00 -> 1.00, cut seed 2 0.95 -> 0.85 (at stage 1, which has
     # no other objects: training noise).
     shuffle_others: float = 1.0
     # Every training frame's brightness, colour balance and a brightness ramp changed by up to
-    # this fraction (srlab.learning.datamodule.jitter_colours): for a moved light. 0: off (the paper).
+    # this fraction (srlab.learning.augment.jitter_colours): for a moved light. 0: off (the paper).
     colour_jitter: float = 0.0
     # Share of training frames given 1 to 4 flat shapes of any colour on the table (pixels
     # from the simulator's segmentation): for distractors. 0: off (the paper). 0.5 since
     # 2026-12-16: fork, hammer, cut and cup on eval.seed=2000 won 38 more of 80 episodes with
     # 4 distractors, 3 fewer clean.
     distractors: float = 0.5
-    # What those shapes are (srlab.learning.datamodule.DISTRACTOR_STYLES): flat (ellipses and
+    # What those shapes are (srlab.learning.augment.DISTRACTOR_STYLES): flat (ellipses and
     # rectangles of one colour, 3 to 14 pixels) | shaded (turned ellipses, boxes and bars 3 to
     # 24 pixels long, lit from one side, half with a highlight: closer to a real object's look).
     distractor_style: str = "flat"
     # Share of the stage net's training frames in which each group of objects that touch or
-    # overlap is moved on its own (srlab.learning.datamodule.shuffle_groups): the one scene's
+    # overlap is moved on its own (srlab.learning.augment.shuffle_groups): the one scene's
     # arrangement of the groups then tells no stage. 0: off (the paper).
     stage_shuffle: float = 0.0
     # The stage net sees the frame area-averaged by this factor (2, default since 2026-12-17:

@@ -16,6 +16,7 @@ ACCELERATORS = ("auto", "cpu", "gpu", "cuda", "mps")
 # started by spawning (the fit alone). Lightning's ``ddp`` starts each further device by running
 # the command line again, here the whole run, demo and collection included, so it is refused.
 STRATEGIES = ("auto", "ddp_spawn")
+FRAME_SOURCES = ("auto", "memory", "mapped")
 
 
 @dataclass
@@ -97,6 +98,11 @@ class TrainerConfig:
     accelerator: str = "auto"
     devices: int = 1
     strategy: str = "auto"
+    # Where training reads the frames from: memory (all read in at the start) | mapped (memory-
+    # mapped from an uncompressed copy in the dataset folder, so memory stays flat in the
+    # dataset's size; srlab/data/dataset.py) | auto: mapped where the frames would take more
+    # than a quarter of the memory available. The same batches either way.
+    frames: str = "auto"
 
     def __post_init__(self) -> None:
         require(self.accelerator in ACCELERATORS, "trainer.accelerator",
@@ -105,6 +111,8 @@ class TrainerConfig:
         require(self.strategy in STRATEGIES, "trainer.strategy",
                 f"one of {', '.join(STRATEGIES)}, got {self.strategy!r} (ddp would run the whole "
                 "command again per device)")
+        require(self.frames in FRAME_SOURCES, "trainer.frames",
+                f"one of {', '.join(FRAME_SOURCES)}, got {self.frames!r}")
         require(self.devices == 1 or self.strategy == "ddp_spawn", "trainer.strategy",
                 f"trainer.devices={self.devices} needs trainer.strategy=ddp_spawn")
 

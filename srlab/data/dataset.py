@@ -8,6 +8,9 @@ Layout under ``<run_dir>/dataset/``::
                              gripper); the high six the pixel's object group (see
                              :func:`pack_segments`; 0 in datasets from before them)
     collector_state.npz      where collection stands and the simulator's exact state there
+    mapped/                  images.npy, segments.npy: every frame uncompressed, for training
+                             from memory-mapped frames (:meth:`TrajectoryStore.load`); remade
+                             from the trajectory files by every such load
 
 Each file appears atomically (:mod:`srlab.data.npzio`), so a killed collector loses at most the
 trajectory in flight, and the next run resumes from ``collector_state.npz``.
@@ -17,6 +20,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import re
 import zipfile
 import zlib
@@ -28,6 +32,7 @@ import numpy as np
 from srlab.data.npzio import read_npz, write_npz
 
 STATE_FILE = "collector_state.npz"
+MAPPED_DIR = "mapped"  # (under the dataset folder: see the module doc)
 _TRAJ = re.compile(r"traj_(\d+)\.npz$")
 
 
@@ -79,6 +84,19 @@ class Frames:
         return len(self.stages)
 
 
+def available_memory() -> int:
+    """Bytes of memory available to a new allocation: Linux's MemAvailable, else half of the
+    physical memory."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") // 2
+
+
 class TrajectoryStore:
     def __init__(self, root: Path):
         self.root = Path(root)
@@ -127,21 +145,68 @@ class TrajectoryStore:
         except (zipfile.BadZipFile, zlib.error, KeyError, ValueError, OSError, EOFError) as err:
             raise DatasetError(f"{path}: corrupt trajectory file ({err})") from None
 
-    def load(self) -> Frames:
+    def load(self, mapped: bool = False) -> Frames:
+        """Every frame. ``mapped``: images and segments are written uncompressed under
+        :data:`MAPPED_DIR`, one trajectory at a time, and come back as read-only memory maps,
+        so that memory holds one trajectory's frames however large the dataset is (the
+        operating system caches the pages it has room for); poses and labels stay in memory.
+        Each such load writes new files and moves them into place, so maps that an earlier
+        load returned stay valid."""
+        files = self.files()
+        if not files:
+            raise DatasetError(f"{self.root}: no trajectories collected yet")
         parts = {k: [] for k in ("images", "segments", "poses", "bottlenecks", "stages",
                                  "trajectories")}
-        for t, (stage, _, path) in enumerate(self.files()):
+        total = sum(size["frames"] for size in self.sizes().values()) if mapped else 0
+        maps: dict[str, np.memmap] = {}
+        at = 0
+        for t, (stage, _, path) in enumerate(files):
             arrays = self.read(path)
             n = len(arrays["poses"])
-            parts["images"].append(arrays["images"])
-            parts["segments"].append(arrays["segments"])
+            for key in ("images", "segments"):
+                if not mapped:
+                    parts[key].append(arrays[key])
+                    continue
+                if key not in maps:
+                    maps[key] = np.lib.format.open_memmap(
+                        self._mapped_path(key, ".tmp"), mode="w+", dtype=np.uint8,
+                        shape=(total, *arrays[key].shape[1:]))
+                if arrays[key].shape[1:] != maps[key].shape[1:] or at + n > total:
+                    raise DatasetError(f"{path}: {key} {arrays[key].shape} do not match the "
+                                       "other trajectories' or the frames the files' meta give")
+                maps[key][at:at + n] = arrays[key]
+            at += n
             parts["poses"].append(arrays["poses"])
             parts["bottlenecks"].append(np.repeat(arrays["bottleneck"][None], n, axis=0))
             parts["stages"].append(np.full(n, stage, dtype=np.int64))
             parts["trajectories"].append(np.full(n, t, dtype=np.int64))
-        if not parts["images"]:
-            raise DatasetError(f"{self.root}: no trajectories collected yet")
-        return Frames(**{k: np.concatenate(v) for k, v in parts.items()})
+        if mapped and at != total:
+            raise DatasetError(f"{self.root}: the trajectory files hold {at} frames, their meta "
+                               f"{total}")
+        out = {k: np.concatenate(v) for k, v in parts.items() if v}
+        for key, array in maps.items():
+            array.flush()
+            self._mapped_path(key, ".tmp").replace(self._mapped_path(key))
+            out[key] = np.load(self._mapped_path(key), mmap_mode="r")
+        return Frames(**out)
+
+    def maps_frames(self, setting: str) -> bool:
+        """Whether a load for training maps its frames (``trainer.frames``: memory, mapped,
+        or auto: where images and segments would take over a quarter of the memory available)."""
+        if setting != "auto":
+            return setting == "mapped"
+        files = self.files()
+        if not files:
+            return False
+        first = self.read(files[0][2])
+        per_frame = first["images"][0].nbytes + first["segments"][0].nbytes
+        frames = sum(size["frames"] for size in self.sizes().values())
+        return 4 * frames * per_frame > available_memory()
+
+    def _mapped_path(self, key: str, suffix: str = "") -> Path:
+        folder = self.root / MAPPED_DIR
+        folder.mkdir(exist_ok=True)
+        return folder / f"{key}.npy{suffix}"
 
     def sizes(self) -> dict[int, dict[str, int]]:
         """Per stage: trajectories and frames on disk (from each file's meta, no images read)."""

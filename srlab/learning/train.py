@@ -29,7 +29,8 @@ from omegaconf import OmegaConf
 from callbacks.keypoints import KeypointFigure
 from callbacks.tolerance_stop import StopWithinTolerance
 from srlab.config import Config, TrainerConfig, config_dict, flat
-from srlab.learning.datamodule import Augmentation, SelfReplayDataModule
+from srlab.learning.augment import Augmentation
+from srlab.learning.datamodule import SelfReplayDataModule
 from srlab.learning.labels import velocity_limits
 
 log = logging.getLogger(__name__)
@@ -244,7 +245,7 @@ def train(cfg: Config, run_dir: Path, num_stages: int, logger=None) -> dict:
         run_dir / "dataset", cfg.labels,
         velocity_limits(cfg.robot.max_linear_speed, cfg.robot.max_yaw_rate),
         (cfg.task.reached_position, cfg.task.reached_yaw_deg), per_device_batch(cfg), cfg.seed,
-        cfg.network.val_fraction, Augmentation.of(cfg.network))
+        cfg.network.val_fraction, Augmentation.of(cfg.network), cfg.trainer.frames)
     module = build_module(cfg, num_stages)
     callbacks = [KeypointFigure(run_dir / "figures")]
     if cfg.network.ema_decay:

@@ -8,6 +8,8 @@ import subprocess
 
 import pytest
 
+from srlab.data.dataset import MAPPED_DIR
+
 from conftest import SMOKE_RUN, copy_run, run_in_terminal, run_srlab
 
 
@@ -246,6 +248,8 @@ def test_run_dir_evaluates_a_run_again_with_its_own_config(finished_run, tmp_pat
 
 def test_data_from_trains_on_another_runs_data_and_leaves_it_as_it_was(finished_run, tmp_path):
     source = copy_run(finished_run, tmp_path / "source")
+    (source / "dataset" / MAPPED_DIR).mkdir()  # (a mapped copy is not lent: it is remade)
+    (source / "dataset" / MAPPED_DIR / "images.npy").write_bytes(b"stale")
     before = _bytes(source)
     run_dir = tmp_path / "cosine"
     result = run_srlab(*SMOKE_RUN, f"data_from={source}", "network.lr_schedule=cosine",
@@ -259,6 +263,7 @@ def test_data_from_trains_on_another_runs_data_and_leaves_it_as_it_was(finished_
     assert record["config"]["network"]["lr_schedule"] == "cosine"
     assert (run_dir / "demo.npz").read_bytes() == (source / "demo.npz").read_bytes()
     assert (run_dir / "policy.ckpt").is_file()
+    assert not (run_dir / "dataset" / MAPPED_DIR).exists()
     assert _bytes(source) == before
     # Finished phases are not redone, and its own data_from is part of the run's config.
     again = run_srlab(*SMOKE_RUN, f"data_from={source}", "network.lr_schedule=cosine",

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from srlab.data.dataset import pack_segments, segment_classes, segment_groups
-from srlab.learning.datamodule import (_median_colour, _paste, _with_edges, paste_distractors,
-                                       shuffle_groups, shuffle_others)
+from srlab.learning.augment import (_median_colour, _paste, _with_edges, paste_distractors,
+                                    shuffle_groups, shuffle_others)
 
 
 def _reference_shuffle_others(image, segments, rng):

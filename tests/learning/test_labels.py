@@ -9,9 +9,9 @@ from srlab.config import REPLAY_AGREE, LabelConfig
 from srlab.data.dataset import FIXED_GROUP, DatasetError, Frames, TrajectoryStore, pack_segments
 from srlab.evaluation.policy import Observation
 from srlab.methods.controller import SelfReplayController
-from srlab.learning.datamodule import (Augmentation, FrameDataset, SelfReplayDataModule, jitter_colours,
-                              shuffle_groups, paste_distractors, paste_shaded_distractors,
-                              shuffle_others)
+from srlab.learning.augment import (Augmentation, jitter_colours, paste_distractors,
+                                   paste_shaded_distractors, shuffle_groups, shuffle_others)
+from srlab.learning.datamodule import FrameDataset, SelfReplayDataModule
 from srlab.learning.labels import reach_action, reach_velocity, reached, relative_bottleneck
 
 from conftest import typed_config
