@@ -3,9 +3,11 @@
     python bench/growth.py [--frames 1000 5000 20000 50000] [--stages 1 2 4]
                            [--episodes 2 5 10] [--trajectories 5 20] [--steps 20]
 
-Every measurement runs in a fresh process, so its peak resident memory (``ru_maxrss``) is its
-own; the first row of each table is what such a process holds before any data (imports and
-the networks). Four tables:
+Every measurement runs in a fresh process, so its peaks are its own: resident memory
+(``ru_maxrss``, which counts the pages of a memory-mapped file the process touched, pages the
+system can drop) and anonymous memory (``RssAnon``, sampled every 20 ms: what the process
+cannot give back). The first row of the first table is a process that only builds the
+networks. Four tables:
 
 - **frames per stage** (2 stages, cup's networks): a synthetic dataset of that size on disk
   (compressible 64x64 frames, 40 per trajectory), read by training's data module from memory
@@ -28,6 +30,7 @@ import multiprocessing as mp
 import platform
 import resource
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -35,16 +38,40 @@ WARMUP = 3
 TRAJECTORY = 40
 
 
-def peak_mb() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+def anonymous_mb() -> float:
+    """This process's resident anonymous memory (Linux; 0 elsewhere): what it holds of its own,
+    not the pages of mapped files, which the system can drop and read again."""
+    try:
+        with open("/proc/self/status") as f:
+            return next(int(line.split()[1]) for line in f if line.startswith("RssAnon:")) / 1024
+    except (OSError, StopIteration):
+        return 0.0
+
+
+class AnonymousPeak(threading.Thread):
+    """The largest :func:`anonymous_mb` seen, sampled every 20 ms while the job runs."""
+
+    def __init__(self):
+        super().__init__(daemon=True)
+        self.peak, self.done = anonymous_mb(), threading.Event()
+
+    def run(self) -> None:
+        while not self.done.wait(0.02):
+            self.peak = max(self.peak, anonymous_mb())
 
 
 def child(job, queue, *args) -> None:
-    """Run ``job(*args)`` (a dict of numbers) in this process and report it with the peak."""
+    """Run ``job(*args)`` (a dict of numbers) in this process and report it with its peaks:
+    resident memory (``ru_maxrss``, mapped files' pages included) and anonymous memory."""
     import srlab  # noqa: F401  (chooses the EGL backend before mujoco loads)
 
+    sampler = AnonymousPeak()
+    sampler.start()
     out = job(*args)
-    queue.put({**out, "peak_mb": peak_mb()})
+    sampler.done.set()
+    sampler.join()
+    queue.put({**out, "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+               "anon_mb": max(sampler.peak, anonymous_mb())})
 
 
 def measure(job, *args) -> dict:
@@ -199,26 +226,27 @@ def main() -> None:
     print(f"machine: {platform.machine()}, {torch.get_num_threads()} torch threads; peak "
           "memory of each measurement's own process")
     with tempfile.TemporaryDirectory(dir=args.dir) as tmp:
-        print("\n| frames per stage | frames | load (s) | step (ms) | epoch (s) | peak (MB) |")
-        print("|---:|---|---:|---:|---:|---:|")
+        print("\n| frames per stage | frames | load (s) | step (ms) | epoch (s) | peak resident "
+              "(MB) | peak anonymous (MB) |")
+        print("|---:|---|---:|---:|---:|---:|---:|")
         idle = measure(training_job, None, "memory", 0)
-        print(f"| none | | | | | {idle['peak_mb']:.0f} |")
+        print(f"| none | | | | | {idle['peak_mb']:.0f} | {idle['anon_mb']:.0f} |")
         for n in args.frames:
             root = Path(tmp) / f"frames_{n}"
             write_frames(root, n)
             for frames in ("memory", "mapped"):
                 r = measure(training_job, str(root), frames, args.steps)
                 print(f"| {n} | {frames} | {r['load_s']:.1f} | {r['step_ms']:.0f} | "
-                      f"{r['epoch_s']:.0f} | {r['peak_mb']:.0f} |", flush=True)
-    print("\n| stages | nets | samples/s | peak (MB) |\n|---:|---:|---:|---:|")
+                      f"{r['epoch_s']:.0f} | {r['peak_mb']:.0f} | {r['anon_mb']:.0f} |", flush=True)
+    print("\n| stages | nets | samples/s | peak resident (MB) |\n|---:|---:|---:|---:|")
     for s in args.stages:
         r = measure(stages_job, s, args.steps)
         print(f"| {s} | {r['nets']} | {r['samples_per_s']:.0f} | {r['peak_mb']:.0f} |", flush=True)
-    print("\n| episodes | control steps | seconds | peak (MB) |\n|---:|---:|---:|---:|")
+    print("\n| episodes | control steps | seconds | peak resident (MB) |\n|---:|---:|---:|---:|")
     for e in args.episodes:
         r = measure(evaluation_job, e)
         print(f"| {e} | {r['steps']} | {r['seconds']:.0f} | {r['peak_mb']:.0f} |", flush=True)
-    print("\n| trajectories per stage | frames | seconds | frames/s | peak (MB) |")
+    print("\n| trajectories per stage | frames | seconds | frames/s | peak resident (MB) |")
     print("|---:|---:|---:|---:|---:|")
     for t in args.trajectories:
         r = measure(collection_job, t)
