@@ -146,48 +146,48 @@ class TrajectoryStore:
             raise DatasetError(f"{path}: corrupt trajectory file ({err})") from None
 
     def load(self, mapped: bool = False) -> Frames:
-        """Every frame. ``mapped``: images and segments are written uncompressed under
-        :data:`MAPPED_DIR`, one trajectory at a time, and come back as read-only memory maps,
-        so that memory holds one trajectory's frames however large the dataset is (the
-        operating system caches the pages it has room for); poses and labels stay in memory.
-        Each such load writes new files and moves them into place, so maps that an earlier
-        load returned stay valid."""
+        """Every frame, images and segments read into arrays of the whole dataset's size one
+        trajectory at a time (the memory of one dataset and one trajectory at the most).
+        ``mapped``: those arrays are files under :data:`MAPPED_DIR`, uncompressed, and come
+        back as read-only memory maps, so that memory holds one trajectory's frames however
+        large the dataset is (the system caches the pages it has room for); poses and labels
+        stay in memory. Each such load writes new files and moves them into place, so maps
+        that an earlier load returned stay valid."""
         files = self.files()
         if not files:
             raise DatasetError(f"{self.root}: no trajectories collected yet")
-        parts = {k: [] for k in ("images", "segments", "poses", "bottlenecks", "stages",
-                                 "trajectories")}
-        total = sum(size["frames"] for size in self.sizes().values()) if mapped else 0
-        maps: dict[str, np.memmap] = {}
+        total = sum(size["frames"] for size in self.sizes().values())
+        parts = {k: [] for k in ("poses", "bottlenecks", "stages", "trajectories")}
+        frames: dict[str, np.ndarray] = {}
         at = 0
         for t, (stage, _, path) in enumerate(files):
             arrays = self.read(path)
             n = len(arrays["poses"])
             for key in ("images", "segments"):
-                if not mapped:
-                    parts[key].append(arrays[key])
-                    continue
-                if key not in maps:
-                    maps[key] = np.lib.format.open_memmap(
+                if key not in frames:
+                    shape = (total, *arrays[key].shape[1:])
+                    frames[key] = np.lib.format.open_memmap(
                         self._mapped_path(key, ".tmp"), mode="w+", dtype=np.uint8,
-                        shape=(total, *arrays[key].shape[1:]))
-                if arrays[key].shape[1:] != maps[key].shape[1:] or at + n > total:
+                        shape=shape) if mapped else np.empty(shape, np.uint8)
+                if arrays[key].shape[1:] != frames[key].shape[1:] or at + n > total:
                     raise DatasetError(f"{path}: {key} {arrays[key].shape} do not match the "
                                        "other trajectories' or the frames the files' meta give")
-                maps[key][at:at + n] = arrays[key]
+                frames[key][at:at + n] = arrays[key]
             at += n
             parts["poses"].append(arrays["poses"])
             parts["bottlenecks"].append(np.repeat(arrays["bottleneck"][None], n, axis=0))
             parts["stages"].append(np.full(n, stage, dtype=np.int64))
             parts["trajectories"].append(np.full(n, t, dtype=np.int64))
-        if mapped and at != total:
+        if at != total:
             raise DatasetError(f"{self.root}: the trajectory files hold {at} frames, their meta "
                                f"{total}")
-        out = {k: np.concatenate(v) for k, v in parts.items() if v}
-        for key, array in maps.items():
-            array.flush()
-            self._mapped_path(key, ".tmp").replace(self._mapped_path(key))
-            out[key] = np.load(self._mapped_path(key), mmap_mode="r")
+        out = {k: np.concatenate(v) for k, v in parts.items()}
+        for key, array in frames.items():
+            if mapped:
+                array.flush()
+                self._mapped_path(key, ".tmp").replace(self._mapped_path(key))
+                array = np.load(self._mapped_path(key), mmap_mode="r")
+            out[key] = array
         return Frames(**out)
 
     def maps_frames(self, setting: str) -> bool:

@@ -52,14 +52,10 @@ class FrameDataset(Dataset):
                 for k in range(0, len(index), 4096)):
             raise DatasetError("network.stage_shuffle: this dataset has no object groups "
                                "(collected before srlab recorded them); collect it again")
-        # Memory-mapped frames (TrajectoryStore.load(mapped=True)) are read one at a time, in
-        # memory ones copied here once.
-        self.rows = index if isinstance(frames.images, np.memmap) else None
-        if self.rows is None:
-            self.images = torch.from_numpy(np.ascontiguousarray(frames.images[index]))
-            self.segments = frames.segments[index]
-        else:
-            self.images, self.segments = frames.images, frames.segments
+        # The frames stay where the load put them, in memory or memory-mapped
+        # (TrajectoryStore.load), shared by the training and validation sets, and are read a
+        # frame at a time: row ``rows[i]`` is this set's frame i.
+        self.images, self.segments, self.rows = frames.images, frames.segments, np.asarray(index)
         self.stage = torch.from_numpy(frames.stages[index])
         self.action = torch.from_numpy(reach_action(rel, labels, limits).astype(np.float32))
         self.reached = torch.from_numpy(reached(rel, *tolerance).astype(np.float32))
@@ -69,9 +65,7 @@ class FrameDataset(Dataset):
         return len(self.stage)
 
     def frame(self, i: int) -> tuple[torch.Tensor, np.ndarray]:
-        """Frame ``i``'s image (uint8 (H, W, 3)) and segments ((H, W))."""
-        if self.rows is None:
-            return self.images[i], self.segments[i]
+        """Frame ``i``'s image (uint8 (H, W, 3)) and segments ((H, W)), copies of their own."""
         row = self.rows[i]
         return torch.from_numpy(np.array(self.images[row])), np.array(self.segments[row])
 

@@ -234,8 +234,8 @@ def test_train_and_validation_split_by_trajectory_never_by_frame(tmp_path):
     data = SelfReplayDataModule(tmp_path / "dataset", LabelConfig(), LIMITS, (0.005, 10),
                                 batch_size=4, seed=0, val_fraction=0.3)
     data.setup()
-    train = data.train_set.images[:, 0, 0, 0].numpy()
-    val = data.val_set.images[:, 0, 0, 0].numpy()
+    train = np.array([data.train_set.frame(i)[0][0, 0, 0] for i in range(len(data.train_set))])
+    val = np.array([data.val_set.frame(i)[0][0, 0, 0] for i in range(len(data.val_set))])
     assert set(train).isdisjoint(val)
     assert len(set(val)) == 6 and len(set(train)) == 14  # 30% of 20 trajectories
     for t in range(len(lengths)):  # each trajectory whole on its side

@@ -50,7 +50,7 @@ def test_mapped_frames_give_the_same_training_items(tmp_path):
     index = np.arange(0, 120, 3)
     sets = [FrameDataset(store.load(mapped=m), index, LabelConfig(), LIMITS, (0.005, 10),
                          AUGMENT, seed=4) for m in (False, True)]
-    assert sets[0].rows is None and sets[1].rows is not None
+    assert not isinstance(sets[0].images, np.memmap) and isinstance(sets[1].images, np.memmap)
     for epoch in (0, 1):
         for data in sets:
             data.epoch = epoch
@@ -65,18 +65,19 @@ def test_trainer_frames_reach_the_datamodule_and_auto_keeps_a_small_dataset_in_m
     fill(store, 6)
     assert not store.maps_frames("auto") and store.maps_frames("mapped")
     assert not store.maps_frames("memory")
-    for frames, rows in (("mapped", True), ("auto", False)):
+    for frames, mapped in (("mapped", True), ("auto", False)):
         data = SelfReplayDataModule(tmp_path / "dataset", LabelConfig(), LIMITS, (0.005, 10),
                                     batch_size=4, seed=0, frames=frames)
         data.setup()
-        assert (data.train_set.rows is not None) is rows
-        assert (data.val_set.rows is not None) is rows
+        assert isinstance(data.train_set.images, np.memmap) is mapped
+        assert data.val_set.images is data.train_set.images  # (one copy of the frames)
 
 
 @pytest.mark.parametrize("mapped", [False, True])
 def test_memory_grows_with_the_dataset_only_from_memory(tmp_path, mapped):
     """Peak memory (numpy's allocations, traced) of a load and one pass over the dataset:
-    from memory it grows with the frames, mapped it stays under a few trajectories' worth."""
+    from memory it grows by the frames (one copy of them), mapped it stays under a few
+    trajectories' worth."""
     peaks = []
     for trajectories in (10, 40):
         store = TrajectoryStore(tmp_path / f"{mapped}_{trajectories}")
@@ -92,8 +93,8 @@ def test_memory_grows_with_the_dataset_only_from_memory(tmp_path, mapped):
     if mapped:
         assert peaks[1] < 3 * 20 * frame_bytes + peaks[0]
         assert peaks[1] < 1.3 * peaks[0]
-    else:
-        assert peaks[1] - peaks[0] > 30 * 20 * frame_bytes
+    else:  # one copy of the frames, no more
+        assert 30 * 20 * frame_bytes < peaks[1] - peaks[0] < 1.3 * 30 * 20 * frame_bytes
 
 
 def test_a_trajectory_of_another_image_size_is_refused_by_a_mapped_load(tmp_path):
