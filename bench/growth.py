@@ -189,8 +189,8 @@ def evaluation_job(episodes: int) -> dict:
 
 
 def collection_job(trajectories: int) -> dict:
-    from srlab.collectors.collect import RandomCollector
-    from srlab.data.dataset import TrajectoryStore
+    from pipeline_rates import collected
+
     from srlab.demonstration.operator import ScriptedOperator
     from srlab.seeding import demo_rng
     from srlab.sim.build import make_robot, make_task
@@ -199,13 +199,7 @@ def collection_job(trajectories: int) -> dict:
     task = make_task(cfg.task)
     robot = make_robot(cfg.robot, task)
     demo = ScriptedOperator(task, robot).demonstrate(task.sample_placement(demo_rng(cfg.seed)))
-    with tempfile.TemporaryDirectory() as tmp:
-        store = TrajectoryStore(Path(tmp))
-        start = time.perf_counter()
-        RandomCollector(cfg.collector, cfg.labels, task, robot, demo, store, trajectories,
-                        cfg.seed).run()
-        seconds = time.perf_counter() - start
-        frames = sum(s["frames"] for s in store.sizes().values())
+    frames, seconds = collected(cfg, task, robot, demo, trajectories)
     robot.close()
     return {"frames": frames, "seconds": seconds}
 

@@ -34,7 +34,8 @@ from srlab.sim.build import make_robot, make_task
 from sim_fps import bare_fps
 
 
-def collection_fps(cfg, task, robot, demo, trajectories: int) -> float:
+def collected(cfg, task, robot, demo, trajectories: int) -> tuple[int, float]:
+    """(frames recorded, seconds) of the random collector's ``trajectories`` per stage."""
     with tempfile.TemporaryDirectory() as tmp:
         store = TrajectoryStore(Path(tmp))
         collector = RandomCollector(cfg.collector, cfg.labels, task, robot, demo, store,
@@ -43,6 +44,11 @@ def collection_fps(cfg, task, robot, demo, trajectories: int) -> float:
         collector.run()
         elapsed = time.perf_counter() - start
         frames = sum(s["frames"] for s in store.sizes().values())
+    return frames, elapsed
+
+
+def collection_fps(cfg, task, robot, demo, trajectories: int) -> float:
+    frames, elapsed = collected(cfg, task, robot, demo, trajectories)
     return frames / elapsed
 
 
