@@ -41,13 +41,14 @@ data_from: null
 
 # Where the networks train (Lightning's Trainer arguments): accelerator auto | cpu | gpu;
 # devices > 1 with strategy ddp_spawn: a process per device, each on budget.batch_size / devices
-# frames of every step; frames auto | memory | mapped: where training reads the frames from
-# (srlab/config/run.py: TrainerConfig).
+# frames of every step; frames auto | memory | mapped: where training reads the frames from;
+# precision 32-true | 16-mixed | bf16-mixed (srlab/config/run.py: TrainerConfig).
 trainer:
   accelerator: auto
   devices: 1
   strategy: auto
   frames: auto
+  precision: 32-true
 
 eval:
   episodes: ${budget.eval_episodes}

@@ -100,9 +100,10 @@ class ActiveCollector(RandomCollector):
 
     # -- the networks ---------------------------------------------------------------------------
     def _new_model(self):
-        from srlab.learning.train import build_module
+        from srlab.learning.train import build_module, eval_device
 
-        return build_module(self.run_cfg, num_stages=1)
+        device = eval_device(self.run_cfg.trainer.accelerator)
+        return build_module(self.run_cfg, num_stages=1).to(device)
 
     def _model_path(self, stage: int):
         return self.store.root / f"active_stage_{stage}.pt"
@@ -126,6 +127,7 @@ class ActiveCollector(RandomCollector):
         for epoch in range(self.cfg.epochs_per_round):
             sampler.set_epoch(round_ * self.cfg.epochs_per_round + epoch)
             for batch in loader:
+                batch = {k: v.to(model.device) for k, v in batch.items()}
                 loss = model.losses(batch)["loss"]
                 optimiser.zero_grad()
                 loss.backward()
@@ -138,7 +140,7 @@ class ActiveCollector(RandomCollector):
         path = self._model_path(stage)
         self.model = self._new_model()
         try:
-            self.model.load_state_dict(torch.load(path, map_location="cpu"))
+            self.model.load_state_dict(torch.load(path, map_location=self.model.device))
         except (OSError, RuntimeError) as err:
             raise DatasetError(f"{path}: unreadable active-collection networks ({err}); move "
                                "it away to retrain this round") from None

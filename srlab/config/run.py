@@ -17,6 +17,9 @@ ACCELERATORS = ("auto", "cpu", "gpu", "cuda", "mps")
 # the command line again, here the whole run, demo and collection included, so it is refused.
 STRATEGIES = ("auto", "ddp_spawn")
 FRAME_SOURCES = ("auto", "memory", "mapped")
+# Lightning's precisions srlab's fits take: full float32 (the default, and what every result
+# here was measured with), or mixed precision on an accelerator that has it.
+PRECISIONS = ("32-true", "16-mixed", "bf16-mixed")
 
 
 @dataclass
@@ -103,6 +106,8 @@ class TrainerConfig:
     # dataset's size; srlab/data/dataset.py) | auto: mapped where the frames would take more
     # than a quarter of the memory available. The same batches either way.
     frames: str = "auto"
+    # Arithmetic of the fit: 32-true | 16-mixed (CUDA) | bf16-mixed (CUDA with bf16, or CPU).
+    precision: str = "32-true"
 
     def __post_init__(self) -> None:
         require(self.accelerator in ACCELERATORS, "trainer.accelerator",
@@ -113,6 +118,8 @@ class TrainerConfig:
                 "command again per device)")
         require(self.frames in FRAME_SOURCES, "trainer.frames",
                 f"one of {', '.join(FRAME_SOURCES)}, got {self.frames!r}")
+        require(self.precision in PRECISIONS, "trainer.precision",
+                f"one of {', '.join(PRECISIONS)}, got {self.precision!r}")
         require(self.devices == 1 or self.strategy == "ddp_spawn", "trainer.strategy",
                 f"trainer.devices={self.devices} needs trainer.strategy=ddp_spawn")
 

@@ -123,10 +123,15 @@ class SplitDataModule(L.LightningDataModule):
         sampler = EpochShuffle(self.train_set, self.seed, *((trainer.global_rank,
                                trainer.world_size) if trainer is not None else (0, 1)))
         return DataLoader(self.train_set, batch_size=self.batch_size, sampler=sampler,
-                          drop_last=len(sampler) > self.batch_size)
+                          drop_last=len(sampler) > self.batch_size, pin_memory=self._pin())
 
     def val_dataloader(self) -> DataLoader:
-        return DataLoader(self.val_set, batch_size=4 * self.batch_size)
+        return DataLoader(self.val_set, batch_size=4 * self.batch_size, pin_memory=self._pin())
+
+    def _pin(self) -> bool:
+        """Batches in page-locked memory where the fit runs on a CUDA GPU (faster copies)."""
+        trainer = self.trainer
+        return trainer is not None and trainer.strategy.root_device.type == "cuda"
 
 
 class SelfReplayDataModule(SplitDataModule):

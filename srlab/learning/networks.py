@@ -51,7 +51,8 @@ def frames_to_input(images, device: torch.device) -> torch.Tensor:
         raise TypeError(f"images must be uint8 as rendered, got {images.dtype}")
     if images.dim() == 3:
         images = images.unsqueeze(0)
-    return images.to(device).permute(0, 3, 1, 2).float().div_(255)
+    # (from a pinned batch the copy to a GPU overlaps with the work queued before it)
+    return images.to(device, non_blocking=images.is_pinned()).permute(0, 3, 1, 2).float().div_(255)
 
 
 def luma(images: torch.Tensor) -> torch.Tensor:

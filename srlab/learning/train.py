@@ -138,9 +138,23 @@ def fit_facts(cfg: Config, trainer: L.Trainer, datamodule, seconds: float) -> di
             "final_metrics": {k: float(v) for k, v in trainer.callback_metrics.items()}}
 
 
-def load_checkpoint(module_class, run_dir: Path):
-    """``run_dir/policy.ckpt`` as a ``module_class`` (a LightningModule), in eval mode on the
-    CPU; a truncated or unreadable file is refused in one line."""
+def eval_device(accelerator: str) -> torch.device:
+    """Where a trained network acts (``trainer.accelerator``): ``auto`` a CUDA GPU where one
+    is present, else the CPU; ``gpu``/``cuda`` and ``mps`` refuse a machine without one."""
+    if accelerator == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if accelerator in ("gpu", "cuda"):
+        if not torch.cuda.is_available():
+            raise RuntimeError(f"trainer.accelerator={accelerator}: no CUDA GPU on this machine")
+        return torch.device("cuda")
+    if accelerator == "mps" and not torch.backends.mps.is_available():
+        raise RuntimeError("trainer.accelerator=mps: no MPS device on this machine")
+    return torch.device(accelerator)
+
+
+def load_checkpoint(module_class, run_dir: Path, device: torch.device | str = "cpu"):
+    """``run_dir/policy.ckpt`` as a ``module_class`` (a LightningModule), in eval mode on
+    ``device``; a truncated or unreadable file is refused in one line."""
     path = run_dir / POLICY_FILE
     check_checkpoint(path)
     try:
@@ -148,7 +162,7 @@ def load_checkpoint(module_class, run_dir: Path):
     except (RuntimeError, KeyError, EOFError, OSError, ValueError, TypeError) as err:
         raise CheckpointError(f"{path}: unreadable checkpoint ({str(err).splitlines()[0]})") \
             from None
-    return module.eval()
+    return module.to(device).eval()
 
 
 def per_device_batch(cfg: Config) -> int:
@@ -197,8 +211,11 @@ def resumable_fit(epochs: int, run_dir: Path, module: L.LightningModule, datamod
     trainer = L.Trainer(**{
         "max_epochs": epochs, "logger": logger if logger is not None else False,
         "callbacks": [checkpoint, *callbacks, *([spawned] if spawned else [])],
-        "deterministic": True, "accelerator": trainer_cfg.accelerator,
-        "devices": trainer_cfg.devices,
+        # (CUDA has no deterministic kernels for some backward passes, adaptive pooling's
+        # among them: there a warning, not a refusal; on the CPU every kernel is)
+        "deterministic": True if eval_device(trainer_cfg.accelerator).type == "cpu" else "warn",
+        "accelerator": trainer_cfg.accelerator, "devices": trainer_cfg.devices,
+        "precision": trainer_cfg.precision,
         # (a stage without frames in one process's share of a batch leaves that stage's nets
         # without gradients there: DDP must look for such parameters every step)
         "strategy": "ddp_spawn_find_unused_parameters_true" if spawned else trainer_cfg.strategy,
@@ -300,4 +317,4 @@ def _ctrl_c_noted():
 
 
 def load_policy(cfg: Config, run_dir: Path):
-    return load_checkpoint(network_class(cfg), run_dir)
+    return load_checkpoint(network_class(cfg), run_dir, eval_device(cfg.trainer.accelerator))

@@ -56,6 +56,7 @@ from srlab.demonstration.demo import Demo, DemoFileError, file_sha256
 from srlab.demonstration.operator import DemoFailed, ScriptedOperator
 from srlab.evaluation.policy import Act, Observation
 from srlab.learning.labels import velocity_limits
+from srlab.learning.train import eval_device
 from srlab.methods.bc_module import DemoFrames, fit, load_module
 from srlab.methods.method import Method
 from srlab.seeding import bc_demo_rng
@@ -196,7 +197,7 @@ class BehaviouralCloning(Method):
         return {"training": self.fit(cfg, run_dir, frames, logger)}
 
     def policy(self, cfg, task, robot, run_dir: Path, demo) -> BCPolicy:
-        module = self.load_module(run_dir)
+        module = self.load_module(run_dir).to(eval_device(cfg.trainer.accelerator))
         return BCPolicy(module, np.asarray(module.hparams.limits, float))
 
     def effort(self, cfg, record: dict) -> dict:

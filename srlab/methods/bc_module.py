@@ -228,7 +228,8 @@ def fit_on_demos(cfg, run_dir: Path, data, build: Callable[[], DemoPolicyModule]
     # (no demo held out, as with BC-1: nothing to validate on). One device: a few demos' nets,
     # and only Self-Replay's fit is checked on several (trainer.devices is refused for BC).
     trainer, seconds = resumable_fit(cfg.budget.epochs, run_dir, module, data, logger,
-                                     trainer_cfg=TrainerConfig(cfg.trainer.accelerator),
+                                     trainer_cfg=TrainerConfig(cfg.trainer.accelerator,
+                                                              precision=cfg.trainer.precision),
                                      limit_val_batches=1.0 if len(data.val_set) else 0)
     save_policy(trainer, run_dir)
     log.info("trained %d epochs on %d frames of %d demos (%s) in %.0f s", cfg.budget.epochs,

@@ -107,7 +107,7 @@ from srlab.data.npzio import read_npz
 from srlab.demonstration.demo import file_sha256
 from srlab.evaluation.policy import Act, Observation
 from srlab.learning.labels import velocity_limits
-from srlab.learning.train import RESUME_FILE, resumable_fit, save_policy
+from srlab.learning.train import RESUME_FILE, eval_device, resumable_fit, save_policy
 from srlab.methods.bc import labelled_frames, network_act
 from srlab.methods.ddpgfd_module import (
     PLACEMENT, DDPGfDModule, Replay, Transitions, load_module,
@@ -382,7 +382,7 @@ class DDPGfD(Method):
         return {"training": fit(cfg, task, run_dir, logger)}
 
     def policy(self, cfg, task, robot, run_dir: Path, demo) -> DDPGfDPolicy:
-        module = load_module(run_dir)
+        module = load_module(run_dir).to(eval_device(cfg.trainer.accelerator))
         return DDPGfDPolicy(module, np.asarray(module.hparams.limits, float))
 
     def effort(self, cfg, record: dict) -> dict:

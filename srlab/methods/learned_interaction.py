@@ -46,6 +46,7 @@ from srlab.demonstration.operator import DemoFailed, executed_actions
 from srlab.demonstration.oracle import oracle_stage
 from srlab.evaluation.policy import Act, Observation
 from srlab.learning.labels import velocity_limits
+from srlab.learning.train import eval_device
 from srlab.methods.bc import BCPolicy, demo_path, labelled_frames
 from srlab.methods.bc_module import (
     BCModule, DemoDataModule, DemoFrames, build_module, fit_on_demos, load_module,
@@ -136,7 +137,7 @@ def train_interactions(cfg, task, run_dir: Path) -> list[BCModule]:
             frames = stage_frames(run_dir, stage, cfg.eval.interaction_demos, limits)
             data = DemoDataModule(frames, cfg.budget.batch_size, cfg.seed, VAL_FRACTION)
             fit_on_demos(cfg, where, data, lambda: build_module(cfg), seed=cfg.seed + stage)
-        modules.append(load_module(where))
+        modules.append(load_module(where).to(eval_device(cfg.trainer.accelerator)))
     return modules
 
 

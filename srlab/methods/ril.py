@@ -45,6 +45,7 @@ import numpy as np
 import torch
 
 from srlab.evaluation.policy import Act, Observation
+from srlab.learning.train import eval_device
 from srlab.methods.bc import BehaviouralCloning, network_act
 from srlab.methods.ril_module import fit, load_module
 
@@ -82,8 +83,8 @@ class GoalPolicy(ABC):
             self.plan = self.propose(present)
         self.steps += 1
         out = self.decode(present)
-        return network_act(out["velocity"][0].numpy(), float(torch.sigmoid(out["grip_logit"][0])),
-                           self.limits)
+        return network_act(out["velocity"][0].cpu().numpy(),
+                           float(torch.sigmoid(out["grip_logit"][0])), self.limits)
 
 
 class RILPolicy(GoalPolicy):
@@ -106,7 +107,7 @@ class GoalConditioned(BehaviouralCloning):
     replan_key: str
 
     def policy(self, cfg, task, robot, run_dir: Path, demo) -> GoalPolicy:
-        module = self.load_module(run_dir)
+        module = self.load_module(run_dir).to(eval_device(cfg.trainer.accelerator))
         return self.policy_class(module, np.asarray(module.hparams.limits, float),
                                  demo.trajectory["images"][-1],
                                  getattr(self.cfg, self.replan_key))
