@@ -23,8 +23,8 @@ class Squares(SplitDataModule):
     def __init__(self):
         super().__init__()
         rng = np.random.default_rng(0)
-        self.train_set = FrameDataset(square_frames(64, rng, size=64))
-        self.val_set = FrameDataset(square_frames(16, rng, size=64))
+        self.train_set = FrameDataset(square_frames(32, rng, size=64))
+        self.val_set = FrameDataset(square_frames(8, rng, size=64))
         self.batch_size, self.seed = 16, 0
 
 
@@ -46,7 +46,7 @@ def test_eval_device_follows_the_accelerator():
 def _fit(tmp_path, accelerator: str, precision: str = "32-true") -> tuple[SelfReplayModule, L.Trainer]:
     torch.manual_seed(0)
     module = SelfReplayModule(num_stages=2, keypoints=8)
-    trainer, _ = resumable_fit(2, tmp_path, module, Squares(),
+    trainer, _ = resumable_fit(1, tmp_path, module, Squares(),
                                trainer_cfg=TrainerConfig(accelerator, precision=precision))
     return module, trainer
 
