@@ -152,9 +152,10 @@ def eval_device(accelerator: str) -> torch.device:
     return torch.device(accelerator)
 
 
-def load_checkpoint(module_class, run_dir: Path, device: torch.device | str = "cpu"):
-    """``run_dir/policy.ckpt`` as a ``module_class`` (a LightningModule), in eval mode on
-    ``device``; a truncated or unreadable file is refused in one line."""
+def load_checkpoint(module_class, run_dir: Path):
+    """``run_dir/policy.ckpt`` as a ``module_class`` (a LightningModule), in eval mode on the
+    CPU (``.to(eval_device(...))`` moves it); a truncated or unreadable file is refused in one
+    line."""
     path = run_dir / POLICY_FILE
     check_checkpoint(path)
     try:
@@ -162,7 +163,7 @@ def load_checkpoint(module_class, run_dir: Path, device: torch.device | str = "c
     except (RuntimeError, KeyError, EOFError, OSError, ValueError, TypeError) as err:
         raise CheckpointError(f"{path}: unreadable checkpoint ({str(err).splitlines()[0]})") \
             from None
-    return module.to(device).eval()
+    return module.eval()
 
 
 def per_device_batch(cfg: Config) -> int:
@@ -317,4 +318,4 @@ def _ctrl_c_noted():
 
 
 def load_policy(cfg: Config, run_dir: Path):
-    return load_checkpoint(network_class(cfg), run_dir, eval_device(cfg.trainer.accelerator))
+    return load_checkpoint(network_class(cfg), run_dir).to(eval_device(cfg.trainer.accelerator))
