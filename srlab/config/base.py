@@ -20,7 +20,7 @@ HEIGHT_SOURCES = ("learned", "demo")
 INPUT_NORMS = ("none", "channel_mean", "chroma", "chroma_luma")
 # What the test-time controller does when r_j fires on a stage only its memory holds
 # (network.replay_agree; srlab.methods.controller.SelfReplayController).
-REPLAY_AGREE = ("none", "hold", "back")
+REPLAY_AGREE = ("none", "hold", "back", "held")
 
 
 class ConfigError(ValueError):

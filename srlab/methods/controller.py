@@ -106,7 +106,10 @@ class SelfReplayController(StagedReplay):
         names an earlier one): "none" replays j all the same (the memory's stage is the stage);
         "hold" does not replay, the gripper stays under pi_j and the memory counts on; "back"
         does not replay and goes back to the network's stage at once (a dropped object is
-        noticed where the replay would have started empty-handed). ``grasp_check`` (m): if
+        noticed where the replay would have started empty-handed); "held" does as "back" in a
+        stage the demo entered holding an object and as "none" in the others (where no object
+        can have been dropped, e.g. stack's second block's grasp, whose view the stage network
+        can take for the first's). ``grasp_check`` (m): if
         > 0, a stage the demo entered holding an object is not possible while the gripper
         senses its hand empty (open, or closed to under this opening per finger; :meth:`sense`):
         the controller is then in the stage before it (0: off, the image alone)."""
@@ -125,7 +128,8 @@ class SelfReplayController(StagedReplay):
         self.grasp_check = float(grasp_check)
         # per stage: whether the demo entered it holding an object (unknown: no check)
         held = getattr(demo, "held", None)
-        self.holds = [bool(h) for h in held] if held is not None and grasp_check > 0 else None
+        self.entered_holding = [bool(h) for h in held] if held is not None else None
+        self.holds = self.entered_holding if grasp_check > 0 else None
         self.agreement_distance = agreement_distance
         self.gain_linear = gain_linear
         self.demo = demo
@@ -215,9 +219,9 @@ class SelfReplayController(StagedReplay):
         reached = reached_prob > self.threshold
         if reached and self.agreement_distance is not None:
             reached = np.linalg.norm(velocity[:3]) / self.gain_linear < self.agreement_distance
-        if reached and self.replay_agree != "none" and self.named < j:
+        if reached and self.named < j and self._agree_needed(j):
             reached = False  # only the memory says j: no replay
-            if self.replay_agree == "back":
+            if self.replay_agree != "hold":
                 self.expected, self.back = self.named, 0
         if self.reached_frames > 1:
             stage, count = self.streak
@@ -227,6 +231,12 @@ class SelfReplayController(StagedReplay):
         return Decision(stage=j, reached=bool(reached), velocity=velocity,
                         grip=self.grips[j], stage_prob=float(out["stage_probs"][0, j]),
                         reached_prob=reached_prob)
+
+    def _agree_needed(self, j: int) -> bool:
+        """Whether stage ``j`` replays only where the stage network names it too."""
+        if self.replay_agree == "held":  # (a demo without ``held``: every stage, as "back")
+            return self.entered_holding is None or self.entered_holding[j]
+        return self.replay_agree != "none"
 
     def interaction(self, stage: int) -> np.ndarray:
         """(T, 5) the demo's recorded interaction actions of ``stage``, replayed open-loop."""

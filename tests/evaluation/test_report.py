@@ -50,7 +50,7 @@ def _run(path, experiment, task, seed, successes, *, overrides=(), config=None, 
                   "per_episode": per_episode, "effort": effort, "world": results.get("world"),
                   "test_time_config": {"eval.distractors": 0, "eval.seed": 1000,
                                        "network.yaw_prior": "turn_first",
-                                       "network.replay_agree": "back",
+                                       "network.replay_agree": "held",
                                        "network.grasp_check_mm": 2.0}}
         (path / "evals" / "000").mkdir(parents=True)
         (path / "evals" / "000" / "record.json").write_text(json.dumps(record))

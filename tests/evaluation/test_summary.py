@@ -106,7 +106,7 @@ def test_successes_are_counted_by_the_largest_turn_an_episode_began_a_stage_with
 # -- evaluation labels: the controller settings against the present defaults -------------------
 PRESENT = {"network.yaw_prior": "turn_first", "network.yaw_prior_within_deg": 15.0,
            "network.reached_threshold": None, "network.stage_gate": True,
-           "network.replay_agree": "back", "network.grasp_check_mm": 2.0,
+           "network.replay_agree": "held", "network.grasp_check_mm": 2.0,
            "head.reached_threshold": 0.9}
 
 

@@ -340,6 +340,15 @@ def test_replay_agree_keeps_a_stage_only_the_memory_holds_from_replaying():
     assert decisions["none"][0] == (1, True)  # the memory's stage is replayed, empty-handed
     assert decisions["hold"] == [(1, False), (1, False), (0, False), (0, False)]
     assert decisions["back"] == [(1, False), (0, False), (0, False), (0, False)]
+    assert decisions["held"] == decisions["back"]  # a demo without ``held``: as "back"
+    for entered, expect in ((["", "cup"], decisions["back"]), (["", ""], decisions["none"])):
+        demo = _Demo()
+        demo.held = entered  # "held": as "back" only in a stage entered holding an object
+        controller = SelfReplayController(policy, demo, LIMITS, 0.5, stage_gate=True,
+                                          back_steps=3, replay_agree="held")
+        controller.replayed(0)
+        assert [(d.stage, d.reached) for d in (controller.decide(image)
+                                               for _ in range(4))] == expect
     agreeing = _Policy([0.1, 0.9], [[0.0] * 4, [0.0] * 4], [0.0, 0.9])  # the net names 1 too
     controller = SelfReplayController(agreeing, _Demo(), LIMITS, 0.5, stage_gate=True,
                                       back_steps=3, replay_agree="back")
@@ -347,7 +356,7 @@ def test_replay_agree_keeps_a_stage_only_the_memory_holds_from_replaying():
     assert controller.decide(image).reached
     with pytest.raises(ValueError, match="replay_agree"):
         SelfReplayController(policy, _Demo(), LIMITS, 0.5, replay_agree="sometimes")
-    assert _controller(policy).replay_agree == "back"  # the default
+    assert _controller(policy).replay_agree == "held"  # the default
     with pytest.raises(ValueError, match="network.replay_agree"):
         typed_config("task=cup", "network.replay_agree=sometimes")
 
