@@ -70,14 +70,11 @@ class NetworkConfig:
     # 1: at once, the paper).
     stage_back_steps: int = 100
     # Test time: when r_j fires on a stage j that only that memory holds (the stage network
-    # names an earlier one): back (2026-12-18: cup and insert recover 20 of 20 disturbed
-    # episodes on eval.seed=2000, 0 before): no replay, back to the network's stage at once (a
-    # dropped object noticed where its replay would start empty-handed) | held (default since
-    # 2026-12-22): back in a stage the demo entered holding an object, none in the others
-    # (stack seeds 1 and 2 on eval.seed=2000 from 7 and 10 to 18 and 20 of 20, stack's second
-    # grasp being read as its first; the same as back on every two-stage task but push, where
-    # every episode came out as with back) | hold: no replay, the gripper stays under pi_j and
-    # the memory counts on | none: replay j all the same (the paper).
+    # names an earlier one): back: no replay, back to the network's stage at once (a dropped
+    # object noticed where its replay would start empty-handed) | held (default since
+    # 2026-12-22, docs/results): back in a stage the demo entered holding an object, none in
+    # the others (stack's second grasp, read as its first) | hold: no replay, the gripper stays
+    # under pi_j and the memory counts on | none: replay j all the same (the paper).
     replay_agree: str = "held"
     # Test time: a stage the demo entered holding an object is not possible while the
     # gripper senses its hand empty: open, or closed to under this many mm per finger (the

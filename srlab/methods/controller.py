@@ -128,8 +128,13 @@ class SelfReplayController(StagedReplay):
         self.grasp_check = float(grasp_check)
         # per stage: whether the demo entered it holding an object (unknown: no check)
         held = getattr(demo, "held", None)
-        self.entered_holding = [bool(h) for h in held] if held is not None else None
-        self.holds = self.entered_holding if grasp_check > 0 else None
+        entered = [bool(h) for h in held] if held is not None else None
+        self.holds = entered if grasp_check > 0 else None
+        # per stage: whether r_j replays only while the stage network names j too
+        # (replay_agree; "held" without a demo's ``held``: every stage, as "back")
+        self.needs_agreement = [replay_agree in ("hold", "back") or (
+            replay_agree == "held" and (entered is None or entered[s]))
+            for s in range(len(demo.interaction_actions))]
         self.agreement_distance = agreement_distance
         self.gain_linear = gain_linear
         self.demo = demo
@@ -219,7 +224,7 @@ class SelfReplayController(StagedReplay):
         reached = reached_prob > self.threshold
         if reached and self.agreement_distance is not None:
             reached = np.linalg.norm(velocity[:3]) / self.gain_linear < self.agreement_distance
-        if reached and self.named < j and self._agree_needed(j):
+        if reached and self.named < j and self.needs_agreement[j]:
             reached = False  # only the memory says j: no replay
             if self.replay_agree != "hold":
                 self.expected, self.back = self.named, 0
@@ -231,12 +236,6 @@ class SelfReplayController(StagedReplay):
         return Decision(stage=j, reached=bool(reached), velocity=velocity,
                         grip=self.grips[j], stage_prob=float(out["stage_probs"][0, j]),
                         reached_prob=reached_prob)
-
-    def _agree_needed(self, j: int) -> bool:
-        """Whether stage ``j`` replays only where the stage network names it too."""
-        if self.replay_agree == "held":  # (a demo without ``held``: every stage, as "back")
-            return self.entered_holding is None or self.entered_holding[j]
-        return self.replay_agree != "none"
 
     def interaction(self, stage: int) -> np.ndarray:
         """(T, 5) the demo's recorded interaction actions of ``stage``, replayed open-loop."""
