@@ -291,6 +291,16 @@ def test_noisy_returns_wander_but_still_end_at_the_bottleneck(world, tmp_path):
     assert gap.max() < 0.002
 
 
+@pytest.mark.parametrize("overrides, share", [
+    (("task=fork",), 0.5),  # fork's own task.light_share
+    (("task=fork", "collector.light_share=0"), 0.0),  # the collector's key wins when it is set
+    (("task=cup",), 0.0),  # the base default: the scene's light
+])
+def test_returns_are_lit_as_the_task_asks(world, overrides, share):
+    cfg, task, robot = world("collector=random", *overrides)
+    assert RandomCollector(cfg.collector, cfg.labels, task, robot, None, None, 1, 0).light_share == share
+
+
 def test_lit_returns_are_recorded_under_lights_of_their_own_and_leave_the_scene_as_it_was(
         world, tmp_path):
     stores = {}

@@ -10,3 +10,7 @@ keypoints: 8
 # degrees (python -m srlab.tools.tolerance task=fork).
 reached_position: 0.002
 reached_yaw_deg: 3.0
+# Half the collector's returns under a random key light of their own (collector.light_share),
+# chosen on eval.seed=2000: the holder's stage-1 estimate is a millimetre closer under other
+# lights, and the moved light no longer costs fork 10 points (docs/results, 2026-12-22).
+light_share: 0.5

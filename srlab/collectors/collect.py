@@ -77,11 +77,16 @@ class RandomCollector:
         self.regrasped: dict[int, int] = {}
 
     # -- start poses ---------------------------------------------------------------------------
+    def own_or_task(self, key: str) -> float:
+        """``collector.<key>`` where it is set, else the task's ``task.<key>``
+        (:data:`srlab.config.test_time.NULL_MEANS`)."""
+        own = getattr(self.cfg, key)
+        return getattr(self.task.cfg, key) if own is None else own
+
     @property
     def near_yaw_deg(self) -> float:
-        """Full yaw range of near starts: ``collector.near_yaw_deg``, else the task's."""
-        own = self.cfg.near_yaw_deg
-        return self.task.cfg.near_yaw_deg if own is None else own
+        """Full yaw range of near starts."""
+        return self.own_or_task("near_yaw_deg")
 
     def sample_start(self, stage: int, index: int,
                      rng: np.random.Generator | None = None) -> np.ndarray:
@@ -203,13 +208,18 @@ class RandomCollector:
         self.advance(stage)
         return images, poses, masks
 
+    @property
+    def light_share(self) -> float:
+        """Share of returns recorded under a light of their own."""
+        return self.own_or_task("light_share")
+
     def light(self, stage: int, index: int):
         """The light trajectory ``index`` of ``stage`` is recorded under (a ``with`` context):
-        for ``collector.light_share`` of them a random key light (:func:`random_light`), from
-        the trajectory's own stream; else the scene's."""
-        cfg = self.cfg
+        for :attr:`light_share` of them a random key light (:func:`random_light`), from the
+        trajectory's own stream; else the scene's."""
+        cfg, share = self.cfg, self.light_share
         rng = generator(self.seed, COLLECT, LIGHTS, stage, index)
-        if not cfg.light_share or rng.random() >= cfg.light_share:
+        if not share or rng.random() >= share:
             return nullcontext()
         return lighting(self.robot.model, **random_light(
             rng, cfg.light_elevation_deg, cfg.light_brightness, cfg.light_headlight))

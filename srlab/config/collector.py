@@ -80,8 +80,9 @@ class CollectorConfig:
     # srlab.sim.perturb.random_light): from any azimuth, at an elevation in light_elevation_deg,
     # its diffuse scaled by a factor in light_brightness and the headlight by one in
     # light_headlight, each uniform; the scene's own light again after the return. For a
-    # moved light at test time (eval.lighting). 0: every frame under the scene's light (the paper).
-    light_share: float = 0.0
+    # moved light at test time (eval.lighting). 0: every frame under the scene's light (the
+    # paper). null: the task's task.light_share (0 but for fork, 0.5).
+    light_share: Optional[float] = None
     light_elevation_deg: List[float] = field(default_factory=lambda: [25.0, 90.0])
     light_brightness: List[float] = field(default_factory=lambda: [0.5, 1.8])
     light_headlight: List[float] = field(default_factory=lambda: [0.4, 1.2])
@@ -114,7 +115,8 @@ class CollectorConfig:
                  "must be in [0, 45]")
         require(self.frames_per_stage is None or self.frames_per_stage > 0,
                  "collector.frames_per_stage", "must be > 0 or null")
-        require(0 <= self.light_share <= 1, "collector.light_share", "must be in [0, 1]")
+        require(self.light_share is None or 0 <= self.light_share <= 1, "collector.light_share",
+                "must be in [0, 1] or null")
         for key, low, high in (("light_elevation_deg", 0, 90), ("light_brightness", 0, 5),
                                ("light_headlight", 0, 5)):
             span = getattr(self, key)

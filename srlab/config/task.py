@@ -57,11 +57,15 @@ class TaskConfig:
     # inside the reference objects' symmetry (stack's cubes look the same every 90 degrees)
     # and where the yaw can be seen at all (cup's round body).
     near_yaw_deg: float = 40.0
+    # Share of the collector's returns recorded under a random key light of their own
+    # (collector.light_share, unless that is set; see there). 0: the scene's light (the paper).
+    light_share: float = 0.0
 
     def __post_init__(self) -> None:
         require((TASKS_DIR / self.name / "scene.xml").is_file(), "task.name",
                  f"no scene at tasks/{self.name}/scene.xml")
         require(0 <= self.near_yaw_deg <= 360, "task.near_yaw_deg", "must be in [0, 360]")
+        require(0 <= self.light_share <= 1, "task.light_share", "must be in [0, 1]")
         require(self.reached_position > 0, "task.reached_position", "must be > 0")
         require(self.reached_yaw_deg > 0, "task.reached_yaw_deg", "must be > 0")
         require(4 <= self.keypoints <= 64, "task.keypoints", "must be in [4, 64]")

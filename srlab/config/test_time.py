@@ -23,6 +23,10 @@ MADE_BEFORE = {"network.input_norm": "none"}
 # Keys that describe the run and that a run recorded without had at another key's value (the
 # stage net's input normalised as every net's, before network.stage_input_norm existed).
 MADE_LIKE = {"network.stage_input_norm": "network.input_norm"}
+# Keys that describe the run whose null means another key's value (the collector's key over the
+# task's): a run is compared with the present defaults on the value it took effect with.
+NULL_MEANS = {"collector.light_share": "task.light_share",
+              "collector.near_yaw_deg": "task.near_yaw_deg"}
 
 
 def flat(value, prefix: str = "") -> dict:

@@ -270,3 +270,14 @@ def test_a_run_recorded_before_a_made_key_existed_was_made_with_its_old_value():
     now = {"overrides": ["task=cup"], "config": {"network": {
         "name": "dsae", "input_norm": "chroma_luma", "stage_input_norm": "none"}}}
     assert made_with(now) == {}
+
+
+def test_a_run_is_compared_on_the_value_a_null_key_stands_for():
+    from srlab.evaluation.labels import made_with
+
+    # Recorded before task.light_share: collector.light_share=0.0, the scene's light.
+    old = {"collector": {"name": "active", "light_share": 0.0}}
+    assert made_with({"overrides": ["task=cup"], "config": old}) == {}  # cup's share is 0
+    assert made_with({"overrides": ["task=fork"], "config": old}) == {"collector.light_share": 0.0}
+    now = {"collector": {"name": "active", "light_share": None}, "task": {"light_share": 0.5}}
+    assert made_with({"overrides": ["task=fork"], "config": now}) == {}
