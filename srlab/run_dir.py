@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from srlab.config import Config, config_dict
-from srlab.config.test_time import flat, is_test_time, under
+from srlab.config.test_time import flat, in_effect, is_test_time, under
 from srlab.demonstration.demo import Demo
 from srlab.evaluation.results import RecordError, read_results
 from srlab.learning.train import POLICY_FILE, check_checkpoint
@@ -49,15 +49,16 @@ def recorded_config(record: dict) -> dict:
 def check_fits_run(cfg: Config, record: dict, run_dir: Path) -> None:
     """Refuse a command that describes another run than the one ``run_dir`` holds: every key
     but the test-time ones (:data:`srlab.config.test_time.TEST_TIME_KEYS`) must have the
-    value the run was made with. Keys the record lacks (added to srlab since) are not
-    compared."""
+    value the run was made with (a null collector key: the value it stands for,
+    :func:`srlab.config.test_time.in_effect`). Keys the record lacks (added to srlab since)
+    are not compared."""
     if not record:
         return
     if record.get("method") == "oracle" and cfg.phase != "oracle":
         raise RecordError(f"phase={cfg.phase}: {run_dir} holds an oracle check, not a "
                           "Self-Replay run; use a new hydra.run.dir")
-    old = recorded_config(record)
-    new = flat(config_dict(cfg))
+    old = in_effect(recorded_config(record))
+    new = in_effect(flat(config_dict(cfg)))
     for group in ("task", "robot", "collector", "network", "head", "budget"):
         key = f"{group}.name"
         if key in old and key in new and old[key] != new[key]:
@@ -105,7 +106,7 @@ def data_source(cfg: Config, record: dict, run_dir: Path) -> tuple[Path, dict] |
     if "collection" not in lent or not (source / DEMO_FILE).is_file():
         raise MissingInput(f"data_from={source}: no finished collection there (results.json "
                            "with a collection, and demo.npz)")
-    old, new = recorded_config(lent), flat(config_dict(cfg))
+    old, new = in_effect(recorded_config(lent)), in_effect(flat(config_dict(cfg)))
     # (a group's name first: "collector=random" says more than the first key it changes)
     for key, value in sorted(new.items(), key=lambda item: not item[0].endswith(".name")):
         if under(key, DATA_KEYS) and key not in NOT_DATA_KEYS and key in old \

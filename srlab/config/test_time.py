@@ -29,6 +29,17 @@ NULL_MEANS = {"collector.light_share": "task.light_share",
               "collector.near_yaw_deg": "task.near_yaw_deg"}
 
 
+def in_effect(config: dict) -> dict:
+    """``config`` (flat) with each key of :data:`NULL_MEANS` that is null at the value it
+    stands for: a run recorded with ``collector.light_share=0.0`` before the key could be null
+    is a run of today's null on a task whose ``task.light_share`` is 0."""
+    out = dict(config)
+    for key, source in NULL_MEANS.items():
+        if key in out and out[key] is None and source in out:
+            out[key] = out[source]
+    return out
+
+
 def flat(value, prefix: str = "") -> dict:
     """Nested dicts as one dict of dotted keys (``{"task": {"name": "cup"}}``: ``task.name``)."""
     if isinstance(value, dict):

@@ -17,7 +17,7 @@ import dataclasses
 import functools
 
 from srlab.config.run import LightingConfig
-from srlab.config.test_time import (MADE_BEFORE, MADE_LIKE, NULL_MEANS, TEST_TIME_BEFORE, flat,
+from srlab.config.test_time import (MADE_BEFORE, MADE_LIKE, TEST_TIME_BEFORE, flat, in_effect,
                                     is_test_time)
 
 # The methods whose test-time controller reads the controller settings
@@ -96,21 +96,10 @@ def made_with(run: dict) -> dict:
     present = _composed(_run_overrides(run))
     if present is None:
         return {"config": "?"}
-    made, present = _in_effect(made), _in_effect(present)
+    made, present = in_effect(made), in_effect(present)
     return {k: v for k, v in sorted(made.items())
             if k in present and present[k] != v and not is_test_time(k)
             and not k.endswith("_target_") and k.split(".")[0] not in NOT_MADE_WITH}
-
-
-def _in_effect(config: dict) -> dict:
-    """``config`` (flat) with each key of :data:`NULL_MEANS` that is null at the value it stands
-    for (an old run's ``collector.light_share=0.0`` is today's null on a task whose
-    ``task.light_share`` is 0)."""
-    out = dict(config)
-    for key, source in NULL_MEANS.items():
-        if key in out and out[key] is None and source in out:
-            out[key] = out[source]
-    return out
 
 
 def made_with_label(run: dict) -> str:
