@@ -41,9 +41,16 @@ MOVED_TARGETS = {
 
 
 def recorded_config(record: dict) -> dict:
-    """A results record's config, flat, with moved classes under their present paths."""
+    """A results record's config, flat, with moved classes under their present paths and each
+    null collector key at the value it stands for (:func:`srlab.config.test_time.in_effect`)."""
     old = flat(record.get("config") or {})
-    return {k: MOVED_TARGETS.get(v, v) if k.endswith("_target_") else v for k, v in old.items()}
+    return in_effect({k: MOVED_TARGETS.get(v, v) if k.endswith("_target_") else v
+                      for k, v in old.items()})
+
+
+def command_config(cfg: Config) -> dict:
+    """A command's config as :func:`recorded_config` gives a record's."""
+    return in_effect(flat(config_dict(cfg)))
 
 
 def check_fits_run(cfg: Config, record: dict, run_dir: Path) -> None:
@@ -57,8 +64,7 @@ def check_fits_run(cfg: Config, record: dict, run_dir: Path) -> None:
     if record.get("method") == "oracle" and cfg.phase != "oracle":
         raise RecordError(f"phase={cfg.phase}: {run_dir} holds an oracle check, not a "
                           "Self-Replay run; use a new hydra.run.dir")
-    old = in_effect(recorded_config(record))
-    new = in_effect(flat(config_dict(cfg)))
+    old, new = recorded_config(record), command_config(cfg)
     for group in ("task", "robot", "collector", "network", "head", "budget"):
         key = f"{group}.name"
         if key in old and key in new and old[key] != new[key]:
@@ -106,7 +112,7 @@ def data_source(cfg: Config, record: dict, run_dir: Path) -> tuple[Path, dict] |
     if "collection" not in lent or not (source / DEMO_FILE).is_file():
         raise MissingInput(f"data_from={source}: no finished collection there (results.json "
                            "with a collection, and demo.npz)")
-    old, new = in_effect(recorded_config(lent)), in_effect(flat(config_dict(cfg)))
+    old, new = recorded_config(lent), command_config(cfg)
     # (a group's name first: "collector=random" says more than the first key it changes)
     for key, value in sorted(new.items(), key=lambda item: not item[0].endswith(".name")):
         if under(key, DATA_KEYS) and key not in NOT_DATA_KEYS and key in old \
