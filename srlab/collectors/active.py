@@ -36,7 +36,7 @@ from torch.utils.data import DataLoader
 
 from srlab.collectors.collect import RandomCollector
 from srlab.collectors.search import CrossEntropySearch, nearest_first
-from srlab.data.dataset import DatasetError
+from srlab.data.dataset import DatasetError, active_networks
 from srlab.demonstration.demo import reconstruct_held
 from srlab.learning.augment import Augmentation, shuffle_others
 from srlab.learning.datamodule import EpochShuffle, FrameDataset
@@ -106,7 +106,7 @@ class ActiveCollector(RandomCollector):
         return build_module(self.run_cfg, num_stages=1).to(device)
 
     def _model_path(self, stage: int):
-        return self.store.root / f"active_stage_{stage}.pt"
+        return active_networks(self.store.root, stage)
 
     def train_round(self, stage: int, round_: int) -> dict:
         """Fit the stage's networks on its data so far (warm start); saved for a resume."""
@@ -223,8 +223,8 @@ class ActiveCollector(RandomCollector):
             state["stage"], state["index"], state["active"] = j + 1, 0, None
             self.model = None
             self.store.save_state(state, robot.get_state())
-            # The stage's networks only served its rounds (and their resume).
-            self._model_path(j).unlink(missing_ok=True)
+            # (the stage's last-round networks stay: the final fit may start from them,
+            # network.warm_start)
         return {"replays": state["replays"], "robot_time_s": robot.sim_time, "resets": 1,
                 "sizes": self.store.sizes(), "fingerprint": self.store.fingerprint(),
                 "rounds": state["rounds"]}

@@ -37,6 +37,11 @@ class NetworkConfig:
     # Which epoch's networks are kept: last (the paper) | near_error: the epoch with the lowest
     # val/near_error_mm (the reaching error on validation frames within 2 cm of the bottleneck).
     select: str = "last"
+    # The final fit starts each stage's reach and reached nets from the active collector's
+    # last-round networks of that stage (dataset/active_stage_<j>.pt), the stage net from
+    # scratch; false: every net from scratch (the paper). A random collection has none to start
+    # from (then false is all it may be).
+    warm_start: bool = False
     recon_weight: float = 1.0
     reached_pos_weight: float = 2.0
     hidden: List[int] = field(default_factory=lambda: [256, 256])

@@ -212,6 +212,9 @@ class Config:
         if hasattr(self.network, "yaw_prior") and hasattr(self.head, "name"):
             require("half_turn" not in self.network.yaw_prior or self.head.name != "velocity",
                     "network.yaw_prior", "half_turn needs a pose head (head=pose_log or pose)")
+        if getattr(self.network, "warm_start", False):
+            require(getattr(self.collector, "name", "active") == "active", "network.warm_start",
+                    "starts from the active collector's networks: collector=active only")
         if self.trainer.devices > 1:
             method = getattr(self.method, "name", "self_replay")
             require(method == "self_replay", "trainer.devices",

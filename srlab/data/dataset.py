@@ -8,6 +8,8 @@ Layout under ``<run_dir>/dataset/``::
                              gripper); the high six the pixel's object group (see
                              :func:`pack_segments`; 0 in datasets from before them)
     collector_state.npz      where collection stands and the simulator's exact state there
+    active_stage_<j>.pt      the active collector's last-round networks of stage j (a
+                             one-stage module's weights; :func:`active_networks`)
     mapped/                  images.npy, segments.npy: every frame uncompressed, for training
                              from memory-mapped frames (:meth:`TrajectoryStore.load`); remade
                              from the trajectory files by every such load
@@ -34,6 +36,12 @@ from srlab.data.npzio import read_npz, write_npz
 STATE_FILE = "collector_state.npz"
 MAPPED_DIR = "mapped"  # (under the dataset folder: see the module doc)
 _TRAJ = re.compile(r"traj_(\d+)\.npz$")
+
+
+def active_networks(root: Path, stage: int) -> Path:
+    """Where the active collector keeps stage ``stage``'s last-round networks under the
+    dataset folder ``root``: its rounds resume from them, the final fit may start from them."""
+    return Path(root) / f"active_stage_{stage}.pt"
 
 
 # Segment group of the gripper and what it holds (never moved by an augmentation).

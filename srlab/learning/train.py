@@ -29,6 +29,7 @@ from omegaconf import OmegaConf
 from callbacks.keypoints import KeypointFigure
 from callbacks.tolerance_stop import StopWithinTolerance
 from srlab.config import Config, TrainerConfig, config_dict, flat
+from srlab.data.dataset import DatasetError, active_networks
 from srlab.learning.augment import Augmentation
 from srlab.learning.datamodule import SelfReplayDataModule
 from srlab.learning.labels import velocity_limits
@@ -120,6 +121,30 @@ def module_kwargs(cfg: Config) -> dict:
 
 def build_module(cfg: Config, num_stages: int):
     return network_class(cfg)(num_stages=num_stages, **module_kwargs(cfg))
+
+
+def warm_start(module, dataset: Path) -> None:
+    """``network.warm_start``: every stage j's reach and reached nets of ``module`` take the
+    weights of the active collector's last-round networks of stage j (the one-stage module
+    in ``dataset/active_stage_<j>.pt``, whose nets are ``reach_0`` and ``reached_0``); the
+    stage net keeps its initialisation."""
+    if module.shared_encoder:
+        raise DatasetError("network.warm_start needs per-net encoders (shared_encoder=false)")
+    state = module.state_dict()
+    for j in range(module.num_stages):
+        path = active_networks(dataset, j)
+        if not path.exists():
+            raise DatasetError(f"{path}: missing; network.warm_start starts from the active "
+                               "collector's networks (collector=active, kept from 2026-12-22 on)")
+        names = {"reach_0": f"reach_{j}", "reached_0": f"reached_{j}"}
+        for key, value in torch.load(path, map_location="cpu").items():
+            kind, net, rest = key.split(".", 2)
+            target = f"{kind}.{names.get(net, net)}.{rest}"
+            if target not in state or state[target].shape != value.shape:
+                raise DatasetError(f"{path}: {key} does not fit this run's networks (network "
+                                   "and head keys must be the collection's)")
+            state[target] = value
+    module.load_state_dict(state)
 
 
 def save_policy(trainer: L.Trainer, run_dir: Path) -> None:
@@ -265,6 +290,8 @@ def train(cfg: Config, run_dir: Path, num_stages: int, logger=None) -> dict:
         (cfg.task.reached_position, cfg.task.reached_yaw_deg), per_device_batch(cfg), cfg.seed,
         cfg.network.val_fraction, Augmentation.of(cfg.network), cfg.trainer.frames)
     module = build_module(cfg, num_stages)
+    if cfg.network.warm_start:
+        warm_start(module, run_dir / "dataset")
     callbacks = [KeypointFigure(run_dir / "figures")]
     if cfg.network.ema_decay:
         callbacks.append(EMAWeightAveraging(decay=cfg.network.ema_decay))

@@ -11,7 +11,7 @@ import torch
 from srlab.collectors.active import ActiveCollector
 from srlab.collectors.search import CrossEntropySearch, maximise, nearest_first
 from srlab.collectors.collect import RandomCollector
-from srlab.data.dataset import TrajectoryStore
+from srlab.data.dataset import TrajectoryStore, active_networks
 from srlab.data.npzio import read_npz
 from srlab.demonstration.operator import ScriptedOperator
 from srlab.learning.train import load_policy
@@ -71,6 +71,8 @@ def test_active_stops_when_no_candidate_error_exceeds_delta_err(world, tmp_path)
     assert rounds[0]["max_error"] <= 1000
     # Stopped early: well inside the 400-frame budget.
     assert summary["sizes"][0]["frames"] < 400
+    # The stage's last-round networks stay for the final fit (network.warm_start).
+    assert active_networks(tmp_path / "a", 0).exists()
 
 
 def _kinds(collector) -> list:
