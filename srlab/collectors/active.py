@@ -223,8 +223,10 @@ class ActiveCollector(RandomCollector):
             state["stage"], state["index"], state["active"] = j + 1, 0, None
             self.model = None
             self.store.save_state(state, robot.get_state())
-            # (the stage's last-round networks stay: the final fit may start from them,
-            # network.warm_start)
+            # The stage's networks only served its rounds (and their resume), unless the
+            # final fit starts from them (network.warm_start).
+            if not getattr(self.run_cfg.network, "warm_start", False):
+                self._model_path(j).unlink(missing_ok=True)
         return {"replays": state["replays"], "robot_time_s": robot.sim_time, "resets": 1,
                 "sizes": self.store.sizes(), "fingerprint": self.store.fingerprint(),
                 "rounds": state["rounds"]}

@@ -38,9 +38,9 @@ class NetworkConfig:
     # val/near_error_mm (the reaching error on validation frames within 2 cm of the bottleneck).
     select: str = "last"
     # The final fit starts each stage's reach and reached nets from the active collector's
-    # last-round networks of that stage (dataset/active_stage_<j>.pt), the stage net from
-    # scratch; false: every net from scratch (the paper). A random collection has none to start
-    # from (then false is all it may be).
+    # last-round networks of that stage (dataset/active_stage_<j>.pt, which the collection
+    # then keeps), the stage net from scratch; false: every net from scratch (the paper), and
+    # the collection deletes them. collector=active only.
     warm_start: bool = False
     recon_weight: float = 1.0
     reached_pos_weight: float = 2.0

@@ -9,7 +9,8 @@ Layout under ``<run_dir>/dataset/``::
                              :func:`pack_segments`; 0 in datasets from before them)
     collector_state.npz      where collection stands and the simulator's exact state there
     active_stage_<j>.pt      the active collector's last-round networks of stage j (a
-                             one-stage module's weights; :func:`active_networks`)
+                             one-stage module's weights; :func:`active_networks`), while
+                             the stage collects, and after it with network.warm_start
     mapped/                  images.npy, segments.npy: every frame uncompressed, for training
                              from memory-mapped frames (:meth:`TrajectoryStore.load`); remade
                              from the trajectory files by every such load
@@ -40,7 +41,8 @@ _TRAJ = re.compile(r"traj_(\d+)\.npz$")
 
 def active_networks(root: Path, stage: int) -> Path:
     """Where the active collector keeps stage ``stage``'s last-round networks under the
-    dataset folder ``root``: its rounds resume from them, the final fit may start from them."""
+    dataset folder ``root``: its rounds resume from them, and with ``network.warm_start`` the
+    final fit starts from them."""
     return Path(root) / f"active_stage_{stage}.pt"
 
 

@@ -135,7 +135,7 @@ def warm_start(module, dataset: Path) -> None:
         path = active_networks(dataset, j)
         if not path.exists():
             raise DatasetError(f"{path}: missing; network.warm_start starts from the active "
-                               "collector's networks (collector=active, kept from 2026-12-22 on)")
+                               "collector's networks, which only a collection with network.warm_start=true keeps")
         names = {"reach_0": f"reach_{j}", "reached_0": f"reached_{j}"}
         for key, value in torch.load(path, map_location="cpu").items():
             kind, net, rest = key.split(".", 2)

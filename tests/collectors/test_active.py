@@ -71,8 +71,13 @@ def test_active_stops_when_no_candidate_error_exceeds_delta_err(world, tmp_path)
     assert rounds[0]["max_error"] <= 1000
     # Stopped early: well inside the 400-frame budget.
     assert summary["sizes"][0]["frames"] < 400
-    # The stage's last-round networks stay for the final fit (network.warm_start).
-    assert active_networks(tmp_path / "a", 0).exists()
+    # The stage's networks served its rounds only (network.warm_start keeps them).
+    assert not active_networks(tmp_path / "a", 0).exists()
+
+
+def test_warm_start_keeps_each_stages_last_round_networks(world, tmp_path):
+    _active(world, tmp_path / "w", "collector.error_threshold=1000", "network.warm_start=true")
+    assert active_networks(tmp_path / "w", 0).exists()
 
 
 def _kinds(collector) -> list:
