@@ -36,7 +36,7 @@ from torch.utils.data import DataLoader
 
 from srlab.collectors.collect import RandomCollector
 from srlab.collectors.search import CrossEntropySearch, nearest_first
-from srlab.data.dataset import DatasetError, active_networks
+from srlab.data.dataset import DatasetError, active_networks, read_active_networks
 from srlab.demonstration.demo import reconstruct_held
 from srlab.learning.augment import Augmentation, shuffle_others
 from srlab.learning.datamodule import EpochShuffle, FrameDataset
@@ -137,13 +137,12 @@ class ActiveCollector(RandomCollector):
         return {"train_frames": len(index), "final_loss": float(np.mean(losses[-10:]))}
 
     def _load_model(self, stage: int) -> None:
-        path = self._model_path(stage)
         self.model = self._new_model()
         try:
-            self.model.load_state_dict(torch.load(path, map_location=self.model.device))
-        except (OSError, RuntimeError) as err:
-            raise DatasetError(f"{path}: unreadable active-collection networks ({err}); move "
-                               "it away to retrain this round") from None
+            self.model.load_state_dict(
+                read_active_networks(self.store.root, stage, self.model.device))
+        except DatasetError as err:
+            raise DatasetError(f"{err}; move it away to retrain this round") from None
 
     def errors(self, images: np.ndarray, poses: np.ndarray, stage: int,
                segments: np.ndarray | None = None,

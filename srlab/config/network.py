@@ -168,6 +168,8 @@ class NetworkConfig:
                 f"must be null or one of {', '.join(INPUT_NORMS)}, not {self.stage_input_norm!r}")
         require(self.stage_input_norm in (None, self.input_norm) or not self.shared_encoder,
                 "network.stage_input_norm", "needs per-net encoders (network=dsae)")
+        require(not (self.warm_start and self.shared_encoder), "network.warm_start",
+                "needs per-net encoders (network=dsae): a shared encoder has no stage's nets")
         require(self.stage_downsample == 1 or not self.shared_encoder, "network.stage_downsample",
                 "needs per-net encoders (network=dsae)")
         require(self.reached_agreement >= 0, "network.reached_agreement", "must be >= 0")

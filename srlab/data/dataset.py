@@ -46,6 +46,18 @@ def active_networks(root: Path, stage: int) -> Path:
     return Path(root) / f"active_stage_{stage}.pt"
 
 
+def read_active_networks(root: Path, stage: int, map_location=None) -> dict:
+    """The state dict :func:`active_networks` names; an unreadable file is a
+    :class:`DatasetError` naming it."""
+    import torch  # (only where networks are read: the dataset itself needs no torch)
+
+    path = active_networks(root, stage)
+    try:
+        return torch.load(path, map_location=map_location)
+    except (OSError, RuntimeError) as err:
+        raise DatasetError(f"{path}: unreadable active-collection networks ({err})") from None
+
+
 # Segment group of the gripper and what it holds (never moved by an augmentation).
 FIXED_GROUP = 63
 

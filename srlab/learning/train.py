@@ -29,7 +29,7 @@ from omegaconf import OmegaConf
 from callbacks.keypoints import KeypointFigure
 from callbacks.tolerance_stop import StopWithinTolerance
 from srlab.config import Config, TrainerConfig, config_dict, flat
-from srlab.data.dataset import DatasetError, active_networks
+from srlab.data.dataset import DatasetError, active_networks, read_active_networks
 from srlab.learning.augment import Augmentation
 from srlab.learning.datamodule import SelfReplayDataModule
 from srlab.learning.labels import velocity_limits
@@ -128,16 +128,15 @@ def warm_start(module, dataset: Path) -> None:
     weights of the active collector's last-round networks of stage j (the one-stage module
     in ``dataset/active_stage_<j>.pt``, whose nets are ``reach_0`` and ``reached_0``); the
     stage net keeps its initialisation."""
-    if module.shared_encoder:
-        raise DatasetError("network.warm_start needs per-net encoders (shared_encoder=false)")
     state = module.state_dict()
     for j in range(module.num_stages):
         path = active_networks(dataset, j)
         if not path.exists():
             raise DatasetError(f"{path}: missing; network.warm_start starts from the active "
-                               "collector's networks, which only a collection with network.warm_start=true keeps")
+                               "collector's networks, which only a collection with "
+                               "network.warm_start=true keeps")
         names = {"reach_0": f"reach_{j}", "reached_0": f"reached_{j}"}
-        for key, value in torch.load(path, map_location="cpu").items():
+        for key, value in read_active_networks(dataset, j, "cpu").items():
             kind, net, rest = key.split(".", 2)
             target = f"{kind}.{names.get(net, net)}.{rest}"
             if target not in state or state[target].shape != value.shape:

@@ -52,6 +52,8 @@ def test_a_missing_or_different_network_is_named(tmp_path):
         warm_start(build_module(cfg, num_stages=2), tmp_path / "other")
 
 
-def test_warm_start_needs_the_active_collector():
+def test_warm_start_needs_the_active_collector_and_per_net_encoders():
     with pytest.raises(ConfigError, match="network.warm_start"):
         typed_config("budget=smoke", "collector=random", "network.warm_start=true")
+    with pytest.raises(ConfigError, match="network.warm_start: needs per-net encoders"):
+        typed_config("budget=smoke", "network=dsae_shared", "network.warm_start=true")
